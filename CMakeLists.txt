@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because PCL's CMake config on Debian 12 pulls VTK, whose targets want MPI::MPI_C.
+project(intercept VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Estimate, predict and intercept a thrown ball seen by a UAV depth camera")
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
+include(InterceptHelpers)
+
+option(INTERCEPT_BUILD_TESTS "Build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
+option(INTERCEPT_BUILD_TOOLS "Build the intercept command-line tool and benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(INTERCEPT_WARNINGS_AS_ERRORS "Treat warnings in intercept's own code as errors" ${PROJECT_IS_TOP_LEVEL})
+
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
+  set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/lib")
+  set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/lib")
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_subdirectory(prediction)
+add_subdirectory(estimation)
+set(INTERCEPT_HAS_ESTIMATION ON)
+set(INTERCEPT_HAS_DETECTION OFF)
+
+if(INTERCEPT_BUILD_TOOLS)
+  find_package(CLI11 REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  add_subdirectory(tools)
+endif()
+
+if(INTERCEPT_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+# Package export: find_package(Intercept) gives intercept::<module>.
+include(CMakePackageConfigHelpers)
+install(EXPORT InterceptTargets
+        NAMESPACE intercept::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Intercept)
+configure_package_config_file(cmake/InterceptConfig.cmake.in
+                              "${PROJECT_BINARY_DIR}/InterceptConfig.cmake"
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Intercept)
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/InterceptConfigVersion.cmake"
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/InterceptConfig.cmake"
+              "${PROJECT_BINARY_DIR}/InterceptConfigVersion.cmake"
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Intercept)

@@ -1,0 +1,19 @@
+find_package(Ceres REQUIRED)
+
+intercept_add_module(estimation SOURCES
+  src/measurement.cpp
+  src/estimator_config.cpp
+  src/estimator_registry.cpp
+  src/paper_queue.cpp
+  src/kalman_filters.cpp
+  src/ukf_drag.cpp
+  src/trajectory_fit.cpp
+  src/window_fit_estimator.cpp
+  src/fixed_lag_smoother.cpp
+  src/track_io.cpp
+  src/segmentation.cpp
+  src/evaluation.cpp)
+target_link_libraries(intercept_estimation
+  PUBLIC intercept::prediction
+  PRIVATE Ceres::ceres)
+target_include_directories(intercept_estimation PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

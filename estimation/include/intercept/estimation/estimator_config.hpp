@@ -1,0 +1,93 @@
+#pragma once
+// Typed configuration of every estimator, by family. One EstimatorConfig is
+// handed to make_estimator(); each estimator reads the common part and its
+// own family's part. validate() throws intercept::Error naming the field.
+//
+// Units: SI. Noise densities are continuous-time power spectral densities.
+
+#include "intercept/prediction/flight_model.hpp"
+
+namespace intercept::estimation {
+
+/// Shared by all estimators.
+struct CommonOptions {
+  /// The flight model the estimators assume (Morrison drag by default; the
+  /// sim's truth uses a real ball's Cd, so there is always model mismatch).
+  prediction::FlightModel::Options model;
+  /// A gap between accepted measurements longer than this restarts the track [s].
+  double gap_reset_s = 0.25;
+  /// Chi-square gate on the normalised innovation squared (3 dof); 16.27 is the
+  /// 99.9% quantile. Filters and the smoother reject measurements above it.
+  double gate_chi2 = 16.27;
+  void validate() const;
+};
+
+/// paper-queue: the seed paper's Step 1 (Eq. 1).
+struct PaperQueueOptions {
+  int queue_size = 5;  ///< the paper's tuned value
+  void validate() const;
+};
+
+/// ekf-ballistic, ekf-drag, ekf-drag-k, ukf-drag.
+struct KalmanOptions {
+  /// White-acceleration process noise PSD per axis [m^2/s^3].
+  double accel_noise_psd = 0.5;
+  /// Initial velocity standard deviation after two-point initialisation [m/s].
+  double initial_velocity_sigma = 3.0;
+  /// ekf-drag-k: prior mean and standard deviation of k [1/m], and its random-walk PSD [1/(m^2 s)].
+  double k_initial = 0.12;
+  double k_sigma = 0.05;
+  double k_noise_psd = 1e-5;
+  /// Largest integration sub-step inside a prediction step [s].
+  double max_substep_s = 0.005;
+  /// ukf-drag: sigma-point spread (Van der Merwe's scaled unscented transform).
+  double ukf_alpha = 1e-1;
+  double ukf_beta = 2.0;
+  double ukf_kappa = 0.0;
+  void validate() const;
+};
+
+/// ceres-drag, ceres-drag-magnus: sliding-window nonlinear least squares.
+struct WindowFitOptions {
+  /// Window length [s]; 0 = the whole free flight so far.
+  double window_s = 0.0;
+  /// Hard cap on the frames in the window (oldest dropped first); 0 = no cap.
+  int max_frames = 0;
+  /// Fewest measurements before the first fit.
+  int min_measurements = 4;
+  /// Huber loss scale in units of the measurement standard deviation.
+  double huber_scale_sigma = 3.0;
+  /// Gaussian priors on k [1/m] and on each spin component [rad/s].
+  double k_prior_mean = 0.12;
+  double k_prior_sigma = 0.08;
+  double spin_prior_sigma = 300.0;
+  int max_iterations = 25;
+  /// Integration step of the residual model [s].
+  double integration_dt_s = 0.002;
+  void validate() const;
+};
+
+/// smoother: fixed-lag factor graph.
+struct SmootherOptions {
+  /// States (one per frame) kept in the window.
+  int window_states = 20;
+  /// White-acceleration PSD of the dynamics factors [m^2/s^3].
+  double accel_noise_psd = 0.5;
+  /// Prior on the shared drag parameter k [1/m].
+  double k_prior_mean = 0.12;
+  double k_prior_sigma = 0.08;
+  int max_iterations = 10;
+  void validate() const;
+};
+
+struct EstimatorConfig {
+  CommonOptions common;
+  PaperQueueOptions paper_queue;
+  KalmanOptions kalman;
+  WindowFitOptions window_fit;
+  SmootherOptions smoother;
+  /// Validates every part.
+  void validate() const;
+};
+
+}  // namespace intercept::estimation

@@ -1,0 +1,137 @@
+#pragma once
+// Equations of motion of a ball in free flight, ENU world frame (z up).
+//
+//   dp_world/dt = v_world
+//   dv_world/dt = a(v) = g - k(|v|) |v| v + c_M (w x v)
+//
+//   g    = (0, 0, -gravity_m_s2)                                  [m/s^2]
+//   k    = rho Cd A / (2 m), the drag parameter of DragModel       [1/m]
+//          (the vector form of the seed paper's Step 2; see NOTES: the paper's
+//          angle decomposition is wrong, this is the correct one)
+//   w    = spin of the ball, world frame, constant during flight   [rad/s]
+//   c_M  = C_M rho A r / (2 m), the Magnus coefficient [1/rad]: lift
+//          F_M = 1/2 rho C_M A r (w x v), i.e. a lift coefficient C_L = C_M r|w|/|v|
+//          for spin perpendicular to v. C_M = 1 by default (c_M = 5.7e-3 for the
+//          default ball); estimators fit w with c_M fixed, so only c_M w matters.
+//
+// All accelerations are templated on the scalar so that ceres::Jet and
+// Eigen::AutoDiffScalar pass through (estimation fits through them).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cmath>
+
+#include "intercept/prediction/ball_parameters.hpp"
+#include "intercept/prediction/drag_model.hpp"
+
+namespace intercept::prediction {
+
+template <typename T>
+using Vector3 = Eigen::Matrix<T, 3, 1>;
+
+class FlightModel {
+ public:
+  struct Options {
+    BallParameters ball;
+    AirParameters air;
+    DragModel drag;
+    /// C_M in c_M = C_M rho A r / (2 m); 0 disables the Magnus term.
+    double magnus_lift_coefficient = 1.0;
+    /// Throws intercept::Error naming the first invalid field.
+    void validate() const;
+  };
+
+  /// The seed paper's ball and air with Morrison drag.
+  FlightModel();
+  /// Throws intercept::Error if the options are invalid.
+  explicit FlightModel(const Options& options);
+
+  const Options& options() const { return options_; }
+  double gravity() const { return options_.air.gravity_m_s2; }
+  /// c_M [1/rad].
+  double magnus_coefficient() const { return magnus_coefficient_; }
+  /// rho A / (2 m) [1/m]: k = drag_area_factor * Cd.
+  double drag_area_factor() const { return drag_area_factor_; }
+  /// Reynolds number per unit speed, D / nu [s/m].
+  double reynolds_per_speed() const { return reynolds_per_speed_; }
+  /// k(|v|) [1/m] of this model's drag; for kMorrison it depends on the speed [m/s].
+  double drag_parameter(double speed_m_s) const;
+
+  /// k(|v|) |v| [1/s] from |v|^2, finite and smooth down to |v| = 0.
+  template <typename T>
+  T drag_times_speed(const T& speed_squared) const;
+
+  /// a(v) with this model's drag and spin w [rad/s], world frame.
+  template <typename T>
+  Vector3<T> acceleration(const Vector3<T>& v_world, const Vector3<T>& spin_world) const;
+
+  /// a(v) with this model's drag and no spin.
+  template <typename T>
+  Vector3<T> acceleration(const Vector3<T>& v_world) const;
+
+  /// a(v) with the drag parameter k [1/m] given explicitly (overrides the drag model),
+  /// as used by estimators that carry k in their state.
+  template <typename T>
+  Vector3<T> acceleration_with_k(const Vector3<T>& v_world, const T& k,
+                                 const Vector3<T>& spin_world) const;
+
+ private:
+  Options options_;
+  double drag_area_factor_ = 0.0;
+  double reynolds_per_speed_ = 0.0;
+  double stokes_factor_ = 0.0;  // drag_area_factor * 24 nu / D
+  double constant_k_ = 0.0;     // k for kConstantCd and kDirectK
+  double magnus_coefficient_ = 0.0;
+};
+
+// ---------------------------------------------------------------------------
+template <typename T>
+T FlightModel::drag_times_speed(const T& speed_squared) const {
+  using std::sqrt;
+  if (!(speed_squared > T(0))) {
+    return T(0);  // also keeps Jets finite: d|v|/dv is undefined at v = 0
+  }
+  const T speed = sqrt(speed_squared);
+  if (options_.drag.kind == DragModel::Kind::kMorrison) {
+    // k |v| = (rho A / 2m) Cd(Re) |v| = (rho A / 2m) (24 nu / D) [Cd Re / 24]
+    return stokes_factor_ * morrison_cd_times_re(T(reynolds_per_speed_ * speed));
+  }
+  return constant_k_ * speed;
+}
+
+template <typename T>
+Vector3<T> FlightModel::acceleration(const Vector3<T>& v_world,
+                                     const Vector3<T>& spin_world) const {
+  Vector3<T> a = -drag_times_speed(v_world.squaredNorm()) * v_world;
+  a.z() -= T(gravity());
+  if (magnus_coefficient_ != 0.0) {
+    a += T(magnus_coefficient_) * spin_world.cross(v_world);
+  }
+  return a;
+}
+
+template <typename T>
+Vector3<T> FlightModel::acceleration(const Vector3<T>& v_world) const {
+  Vector3<T> a = -drag_times_speed(v_world.squaredNorm()) * v_world;
+  a.z() -= T(gravity());
+  return a;
+}
+
+template <typename T>
+Vector3<T> FlightModel::acceleration_with_k(const Vector3<T>& v_world, const T& k,
+                                            const Vector3<T>& spin_world) const {
+  using std::sqrt;
+  const T speed_squared = v_world.squaredNorm();
+  Vector3<T> a = Vector3<T>::Zero();
+  if (speed_squared > T(0)) {
+    a = -(k * sqrt(speed_squared)) * v_world;
+  }
+  a.z() -= T(gravity());
+  if (magnus_coefficient_ != 0.0) {
+    a += T(magnus_coefficient_) * spin_world.cross(v_world);
+  }
+  return a;
+}
+
+}  // namespace intercept::prediction

@@ -1,0 +1,55 @@
+#include "intercept/prediction/flight_model.hpp"
+
+#include <limits>
+#include <sstream>
+
+#include "intercept/prediction/error.hpp"
+
+namespace intercept::prediction {
+
+void FlightModel::Options::validate() const {
+  ball.validate();
+  air.validate();
+  drag.validate();
+  if (!std::isfinite(magnus_lift_coefficient)) {
+    std::ostringstream msg;
+    msg << "magnus_lift_coefficient must be finite, got " << magnus_lift_coefficient;
+    throw Error(msg.str());
+  }
+}
+
+FlightModel::FlightModel() : FlightModel(Options{}) {}
+
+FlightModel::FlightModel(const Options& options) : options_(options) {
+  options_.validate();
+  const BallParameters& ball = options_.ball;
+  const AirParameters& air = options_.air;
+  drag_area_factor_ = air.density_kg_m3 * ball.area_m2() / (2.0 * ball.mass_kg);
+  reynolds_per_speed_ = ball.diameter_m / air.kinematic_viscosity_m2_s;
+  stokes_factor_ = drag_area_factor_ * 24.0 * air.kinematic_viscosity_m2_s / ball.diameter_m;
+  switch (options_.drag.kind) {
+    case DragModel::Kind::kMorrison:
+      constant_k_ = 0.0;
+      break;
+    case DragModel::Kind::kConstantCd:
+      constant_k_ = drag_area_factor_ * options_.drag.cd;
+      break;
+    case DragModel::Kind::kDirectK:
+      constant_k_ = options_.drag.k_per_m;
+      break;
+  }
+  magnus_coefficient_ = options_.magnus_lift_coefficient * air.density_kg_m3 * ball.area_m2() *
+                        ball.radius_m() / (2.0 * ball.mass_kg);
+}
+
+double FlightModel::drag_parameter(double speed_m_s) const {
+  if (options_.drag.kind != DragModel::Kind::kMorrison) {
+    return constant_k_;
+  }
+  if (!(speed_m_s > 0.0)) {
+    return std::numeric_limits<double>::infinity();  // Stokes drag: k |v| stays finite
+  }
+  return drag_area_factor_ * morrison_cd(reynolds_per_speed_ * speed_m_s);
+}
+
+}  // namespace intercept::prediction

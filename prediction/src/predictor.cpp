@@ -1,0 +1,482 @@
+#include "intercept/prediction/predictor.hpp"
+
+#include <unsupported/Eigen/AutoDiff>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+
+#include "intercept/prediction/error.hpp"
+
+namespace intercept::prediction {
+namespace {
+
+constexpr int kAugmentedDim = 10;  // p, v, k, w
+using AugmentedJacobian = Eigen::Matrix<double, kAugmentedDim, kAugmentedDim>;
+using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, kAugmentedDim, 1>>;
+using Dual3 = Eigen::Matrix<Dual, 3, 1>;
+
+bool finite(const Eigen::Vector3d& x) { return x.allFinite(); }
+
+// n . p - d of the stop plane.
+double plane_value(const StopRule& rule, const Eigen::Vector3d& p) {
+  return rule.normal.dot(p) - rule.offset_m;
+}
+
+// Quintic Hermite interpolant of one step on s in [0, 1] (h = step length),
+// matching p, v = dp/dt and a = d2p/dt2 at both ends.
+struct StepInterpolant {
+  Eigen::Vector3d p0, v0, a0, p1, v1, a1;
+  double h = 0.0;
+
+  Eigen::Vector3d position(double s) const {
+    const double s2 = s * s, s3 = s2 * s, s4 = s3 * s, s5 = s4 * s;
+    const double h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
+    const double h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
+    const double h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5;
+    const double h3 = 0.5 * s3 - s4 + 0.5 * s5;
+    const double h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
+    const double h5 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
+    return h0 * p0 + h1 * h * v0 + h2 * h * h * a0 + h3 * h * h * a1 + h4 * h * v1 + h5 * p1;
+  }
+  // dp/dt (not dp/ds).
+  Eigen::Vector3d velocity(double s) const {
+    const double s2 = s * s, s3 = s2 * s, s4 = s3 * s;
+    const double d0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
+    const double d1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
+    const double d2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
+    const double d3 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
+    const double d4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
+    const double d5 = 30.0 * s2 - 60.0 * s3 + 30.0 * s4;
+    return (d0 * p0 + d1 * h * v0 + d2 * h * h * a0 + d3 * h * h * a1 + d4 * h * v1 + d5 * p1) / h;
+  }
+};
+
+// Root in s of n . p(s) - d on [0, 1], given opposite signs (or a zero) at the
+// ends: Newton steps kept inside a shrinking bracket, bisection as fallback.
+double crossing_fraction(const StepInterpolant& step, const StopRule& rule, double g0, double g1) {
+  if (g1 == 0.0) return 1.0;
+  double lo = 0.0, hi = 1.0, g_lo = g0;
+  double s = g0 / (g0 - g1);  // secant start
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    const double g = plane_value(rule, step.position(s));
+    if (g == 0.0) return s;
+    if ((g < 0.0) == (g_lo < 0.0)) {
+      lo = s;
+      g_lo = g;
+    } else {
+      hi = s;
+    }
+    if (hi - lo < 1e-15) break;
+    const double slope = rule.normal.dot(step.velocity(s)) * step.h;
+    double next = slope != 0.0 ? s - g / slope : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (std::abs(next - s) < 1e-16) return next;
+    s = next;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// One fixed step of the chosen integrator (rk45 uses dopri5 with the given h).
+template <typename T, typename Accel>
+void integrate_step(IntegratorKind kind, Eigen::Matrix<T, 3, 1>& p, Eigen::Matrix<T, 3, 1>& v,
+                    double h, const Accel& accel) {
+  switch (kind) {
+    case IntegratorKind::kPaperEuler:
+      paper_euler_step(p, v, h, accel);
+      return;
+    case IntegratorKind::kRk4:
+      rk4_step(p, v, h, accel);
+      return;
+    case IntegratorKind::kRk45: {
+      Eigen::Matrix<T, 3, 1> p_out, v_out, a_out, e_p, e_v;
+      dopri5_step(p, v, accel(v), h, accel, p_out, v_out, a_out, e_p, e_v);
+      p = p_out;
+      v = v_out;
+      return;
+    }
+  }
+}
+
+// Jacobian of one step with respect to the augmented state [p, v, k, w].
+AugmentedJacobian step_jacobian(const FlightModel& model, IntegratorKind kind,
+                                const Eigen::Vector3d& p, const Eigen::Vector3d& v,
+                                const Eigen::Vector3d& spin, const std::optional<double>& k,
+                                double h) {
+  Dual3 pd, vd, wd;
+  for (int i = 0; i < 3; ++i) {
+    pd[i] = Dual(p[i], kAugmentedDim, i);
+    vd[i] = Dual(v[i], kAugmentedDim, 3 + i);
+    wd[i] = Dual(spin[i], kAugmentedDim, 7 + i);
+  }
+  const Dual kd(k.value_or(0.0), kAugmentedDim, 6);
+  if (k) {
+    integrate_step(kind, pd, vd, h,
+                   [&](const Dual3& vel) { return model.acceleration_with_k(vel, kd, wd); });
+  } else {
+    integrate_step(kind, pd, vd, h, [&](const Dual3& vel) { return model.acceleration(vel, wd); });
+  }
+  AugmentedJacobian jacobian = AugmentedJacobian::Identity();
+  for (int i = 0; i < 3; ++i) {
+    jacobian.row(i) = pd[i].derivatives().transpose();
+    jacobian.row(3 + i) = vd[i].derivatives().transpose();
+  }
+  return jacobian;
+}
+
+// The indices of the input covariance's layout inside [p, v, k, w].
+struct CovarianceLayout {
+  std::array<int, kAugmentedDim> index{};
+  int size = 0;
+};
+
+std::optional<CovarianceLayout> covariance_layout(const BallState& state) {
+  const auto n = state.covariance.rows();
+  if (n == 0 && state.covariance.cols() == 0) return CovarianceLayout{};
+  if (state.covariance.cols() != n) return std::nullopt;
+  const bool has_k = state.drag_k.has_value();
+  const bool has_spin = (n == 9 && !has_k) || n == 10;
+  if (n != 6 + (has_k ? 1 : 0) + (has_spin ? 3 : 0)) return std::nullopt;
+  CovarianceLayout layout;
+  for (int i = 0; i < 6; ++i) layout.index[layout.size++] = i;
+  if (has_k) layout.index[layout.size++] = 6;
+  if (has_spin) {
+    for (int i = 7; i < 10; ++i) layout.index[layout.size++] = i;
+  }
+  return layout;
+}
+
+struct IntegrationContext {
+  const FlightModel& model;
+  const PredictorOptions& options;
+  const BallState& state;
+  const CovarianceLayout& layout;
+  PredictedPath& path;
+};
+
+template <typename Accel>
+PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
+  const FlightModel& model = context.model;
+  const PredictorOptions& options = context.options;
+  const BallState& state = context.state;
+  const CovarianceLayout* layout = &context.layout;
+  PredictedPath& path = context.path;
+  const bool with_covariance = layout->size > 0;
+  const Eigen::Vector3d& spin = state.spin_world;
+  const std::optional<double>& drag_k = state.drag_k;
+
+  const StopRule& stop = options.stop;
+  const bool horizon_rule = stop.kind == StopRule::Kind::kHorizon;
+  const double t_end = state.t_s + (horizon_rule ? std::min(stop.horizon_s, options.max_horizon_s)
+                                                 : options.max_horizon_s);
+  const bool downward_only = stop.kind == StopRule::Kind::kGround;
+  // Side of the plane the ball starts on: +1, -1, or 0 (on it: taken from the first step).
+  double side = 0.0;
+  if (!horizon_rule) {
+    const double g0 = plane_value(stop, state.p_world);
+    side = downward_only ? 1.0 : (g0 > 0.0 ? 1.0 : (g0 < 0.0 ? -1.0 : 0.0));
+  }
+
+  Eigen::MatrixXd covariance;
+  const auto record_covariance = [&]() {
+    Eigen::Matrix<double, 6, 6> block = covariance.topLeftCorner<6, 6>();
+    path.covariance.push_back(block);
+  };
+  if (with_covariance) {
+    covariance = 0.5 * (state.covariance + state.covariance.transpose());
+    record_covariance();
+  }
+  const auto propagate = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& v, double h) {
+    const AugmentedJacobian full = step_jacobian(model, options.integrator, p, v, spin, drag_k, h);
+    const int n = layout->size;
+    Eigen::MatrixXd jacobian(n, n);
+    for (int r = 0; r < n; ++r) {
+      for (int c = 0; c < n; ++c) jacobian(r, c) = full(layout->index[r], layout->index[c]);
+    }
+    covariance = jacobian * covariance * jacobian.transpose();
+    covariance = 0.5 * (covariance + covariance.transpose()).eval();
+  };
+
+  double t = state.t_s;
+  Eigen::Vector3d p = state.p_world;
+  Eigen::Vector3d v = state.v_world;
+  Eigen::Vector3d a = accel(v);
+  path.points.push_back({t, p, v});
+
+  double h = options.dt_s;
+  const bool adaptive = options.integrator == IntegratorKind::kRk45;
+  if (!adaptive) {
+    const double expected = std::ceil((t_end - t) / h) + 2.0;
+    path.points.reserve(static_cast<std::size_t>(std::min(expected, 1e5)));
+  }
+  if (adaptive) h = std::min(h, options.rk45_max_dt_s);
+  const double min_step = 1e-12 * std::max(1.0, std::abs(t_end));
+
+  while (t < t_end) {
+    const bool last = t + h >= t_end - min_step;
+    const double step = last ? t_end - t : h;
+    Eigen::Vector3d p_next = p, v_next = v, a_next;
+    if (adaptive) {
+      Eigen::Vector3d e_p, e_v;
+      dopri5_step(p, v, a, step, accel, p_next, v_next, a_next, e_p, e_v);
+      double err = 0.0;
+      for (int i = 0; i < 3; ++i) {
+        err = std::max(err,
+                       std::abs(e_p[i]) / (options.rk45_tolerance *
+                                           (1.0 + std::max(std::abs(p[i]), std::abs(p_next[i])))));
+        err = std::max(err,
+                       std::abs(e_v[i]) / (options.rk45_tolerance *
+                                           (1.0 + std::max(std::abs(v[i]), std::abs(v_next[i])))));
+      }
+      if (!std::isfinite(err)) return path.clear(), PredictStatus::kDiverged;
+      if (err > 1.0) {
+        h = step * std::max(0.2, 0.9 * std::pow(err, -0.25));
+        if (h < min_step) return path.clear(), PredictStatus::kDiverged;
+        continue;
+      }
+      const double grow =
+          err == 0.0 ? 5.0 : std::min(5.0, std::max(0.2, 0.9 * std::pow(err, -0.2)));
+      h = std::min(options.rk45_max_dt_s, step * grow);
+    } else {
+      if (options.integrator == IntegratorKind::kRk4) {
+        rk4_step_from(p_next, v_next, a, step, accel);
+      } else {
+        paper_euler_step_from(p_next, v_next, a, step);
+      }
+      a_next = accel(v_next);
+    }
+    if (!finite(p_next) || !finite(v_next) || !finite(a_next)) {
+      path.clear();
+      return PredictStatus::kDiverged;
+    }
+
+    if (!horizon_rule) {
+      const double g_prev = plane_value(stop, p);
+      const double g_next = plane_value(stop, p_next);
+      if (side == 0.0 && g_next != 0.0) {
+        side = g_next > 0.0 ? 1.0 : -1.0;  // started on the plane: leave it first
+      } else if (side != 0.0 && g_next * side <= 0.0 && g_prev * side > 0.0) {
+        const StepInterpolant interpolant{p, v, a, p_next, v_next, a_next, step};
+        const double s = crossing_fraction(interpolant, stop, g_prev, g_next);
+        const double t_cross = t + s * step;
+        if (with_covariance) propagate(p, v, s * step);
+        path.points.push_back({t_cross, interpolant.position(s), interpolant.velocity(s)});
+        if (with_covariance) record_covariance();
+        path.steps += 1;
+        path.stop_reason = StopReason::kCrossing;
+        if (with_covariance) path.final_covariance = covariance;
+        return PredictStatus::kOk;
+      }
+    }
+
+    if (with_covariance) propagate(p, v, step);
+    t = last ? t_end : t + step;
+    p = p_next;
+    v = v_next;
+    a = a_next;
+    path.points.push_back({t, p, v});
+    if (with_covariance) record_covariance();
+    path.steps += 1;
+  }
+  path.stop_reason = horizon_rule && stop.horizon_s <= options.max_horizon_s
+                         ? StopReason::kHorizon
+                         : StopReason::kMaxHorizon;
+  if (with_covariance) path.final_covariance = covariance;
+  return PredictStatus::kOk;
+}
+
+}  // namespace
+
+// --- StopRule, options, names ------------------------------------------------
+StopRule StopRule::horizon(double seconds) {
+  StopRule rule;
+  rule.kind = Kind::kHorizon;
+  rule.horizon_s = seconds;
+  return rule;
+}
+
+StopRule StopRule::ground(double height_m) {
+  StopRule rule;
+  rule.kind = Kind::kGround;
+  rule.normal = Eigen::Vector3d::UnitZ();
+  rule.offset_m = height_m;
+  return rule;
+}
+
+StopRule StopRule::plane(const Eigen::Vector3d& normal, double offset_m) {
+  StopRule rule;
+  rule.kind = Kind::kPlane;
+  rule.normal = normal;
+  rule.offset_m = offset_m;
+  return rule;
+}
+
+void StopRule::validate() const {
+  std::ostringstream msg;
+  if (kind == Kind::kHorizon && !(std::isfinite(horizon_s) && horizon_s > 0.0)) {
+    msg << "stop horizon must be finite and > 0 s, got " << horizon_s;
+    throw Error(msg.str());
+  }
+  if (kind != Kind::kHorizon) {
+    if (!normal.allFinite() || normal.norm() < 1e-12 || !std::isfinite(offset_m)) {
+      msg << "stop plane needs a finite non-zero normal and a finite offset, got n = ("
+          << normal.transpose() << "), d = " << offset_m;
+      throw Error(msg.str());
+    }
+  }
+}
+
+void PredictorOptions::validate() const {
+  std::ostringstream msg;
+  if (!(std::isfinite(dt_s) && dt_s > 0.0)) {
+    msg << "dt must be finite and > 0 s, got " << dt_s;
+    throw Error(msg.str());
+  }
+  if (!(std::isfinite(rk45_tolerance) && rk45_tolerance > 0.0)) {
+    msg << "rk45 tolerance must be finite and > 0, got " << rk45_tolerance;
+    throw Error(msg.str());
+  }
+  if (!(std::isfinite(rk45_max_dt_s) && rk45_max_dt_s > 0.0)) {
+    msg << "rk45 max dt must be finite and > 0 s, got " << rk45_max_dt_s;
+    throw Error(msg.str());
+  }
+  if (!(std::isfinite(max_horizon_s) && max_horizon_s > 0.0)) {
+    msg << "max horizon must be finite and > 0 s, got " << max_horizon_s;
+    throw Error(msg.str());
+  }
+  if (max_horizon_s / dt_s > 1e8) {
+    msg << "max horizon / dt = " << max_horizon_s / dt_s << " steps is more than 1e8";
+    throw Error(msg.str());
+  }
+  stop.validate();
+}
+
+IntegratorKind parse_integrator(const std::string& name) {
+  if (name == "paper-euler") return IntegratorKind::kPaperEuler;
+  if (name == "rk4") return IntegratorKind::kRk4;
+  if (name == "rk45") return IntegratorKind::kRk45;
+  throw Error("unknown integrator '" + name + "' (expected paper-euler, rk4 or rk45)");
+}
+
+std::string to_string(IntegratorKind kind) {
+  switch (kind) {
+    case IntegratorKind::kPaperEuler:
+      return "paper-euler";
+    case IntegratorKind::kRk4:
+      return "rk4";
+    case IntegratorKind::kRk45:
+      return "rk45";
+  }
+  return "?";
+}
+
+const char* to_string(StopReason reason) {
+  switch (reason) {
+    case StopReason::kHorizon:
+      return "horizon";
+    case StopReason::kCrossing:
+      return "crossing";
+    case StopReason::kMaxHorizon:
+      return "max-horizon";
+  }
+  return "?";
+}
+
+const char* to_string(PredictStatus status) {
+  switch (status) {
+    case PredictStatus::kOk:
+      return "ok";
+    case PredictStatus::kNotFinite:
+      return "not-finite";
+    case PredictStatus::kBadCovariance:
+      return "bad-covariance";
+    case PredictStatus::kDiverged:
+      return "diverged";
+  }
+  return "?";
+}
+
+// --- PredictedPath -------------------------------------------------------------
+PathPoint PredictedPath::at(double t_s) const {
+  if (points.empty()) return {};
+  if (t_s <= points.front().t_s) return points.front();
+  if (t_s >= points.back().t_s) return points.back();
+  const auto upper = std::upper_bound(points.begin(), points.end(), t_s,
+                                      [](double t, const PathPoint& q) { return t < q.t_s; });
+  const PathPoint& b = *upper;
+  const PathPoint& a = *(upper - 1);
+  const double h = b.t_s - a.t_s;
+  const double s = (t_s - a.t_s) / h;
+  // Cubic Hermite on positions and velocities.
+  const double s2 = s * s, s3 = s2 * s;
+  PathPoint out;
+  out.t_s = t_s;
+  out.p_world = (2 * s3 - 3 * s2 + 1) * a.p_world + (s3 - 2 * s2 + s) * h * a.v_world +
+                (-2 * s3 + 3 * s2) * b.p_world + (s3 - s2) * h * b.v_world;
+  out.v_world = ((6 * s2 - 6 * s) * a.p_world + (3 * s2 - 4 * s + 1) * h * a.v_world +
+                 (-6 * s2 + 6 * s) * b.p_world + (3 * s2 - 2 * s) * h * b.v_world) /
+                h;
+  return out;
+}
+
+void PredictedPath::clear() {
+  points.clear();
+  covariance.clear();
+  final_covariance.resize(0, 0);
+  stop_reason = StopReason::kHorizon;
+  steps = 0;
+}
+
+// --- Predictor ---------------------------------------------------------------
+Predictor::Predictor() : Predictor(FlightModel(), PredictorOptions{}) {}
+
+Predictor::Predictor(const FlightModel& model, const PredictorOptions& options)
+    : model_(model), options_(options) {
+  options_.validate();
+  if (options_.stop.kind != StopRule::Kind::kHorizon) {
+    options_.stop.offset_m /= options_.stop.normal.norm();
+    options_.stop.normal.normalize();
+  }
+}
+
+PredictedPath Predictor::predict(const BallState& state) const {
+  PredictedPath path;
+  const PredictStatus status = predict(state, path);
+  if (status != PredictStatus::kOk) {
+    throw Error(std::string("predict: state refused (") + to_string(status) + ")");
+  }
+  return path;
+}
+
+PredictStatus Predictor::predict(const BallState& state, PredictedPath& path) const {
+  path.clear();
+  if (!std::isfinite(state.t_s) || !finite(state.p_world) || !finite(state.v_world) ||
+      !finite(state.spin_world) ||
+      (state.drag_k && !(std::isfinite(*state.drag_k) && *state.drag_k >= 0.0))) {
+    return PredictStatus::kNotFinite;
+  }
+  const auto layout = covariance_layout(state);
+  if (!layout || !state.covariance.allFinite()) return PredictStatus::kBadCovariance;
+
+  // The acceleration is chosen once per prediction, not per evaluation.
+  const Eigen::Vector3d spin = state.spin_world;
+  const bool spinning = !spin.isZero(0.0) && model_.magnus_coefficient() != 0.0;
+  const IntegrationContext context{model_, options_, state, *layout, path};
+  if (state.drag_k) {
+    const double k = *state.drag_k;
+    return integrate(context, [&](const Eigen::Vector3d& vel) -> Eigen::Vector3d {
+      return model_.acceleration_with_k(vel, k, spin);
+    });
+  }
+  if (spinning) {
+    return integrate(context, [&](const Eigen::Vector3d& vel) -> Eigen::Vector3d {
+      return model_.acceleration(vel, spin);
+    });
+  }
+  return integrate(context, [&](const Eigen::Vector3d& vel) -> Eigen::Vector3d {
+    return model_.acceleration(vel);
+  });
+}
+
+}  // namespace intercept::prediction

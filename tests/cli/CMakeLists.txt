@@ -1,0 +1,5 @@
+# Command-line contract tests: run build/bin/intercept and check exit codes and output.
+intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp)
+target_compile_definitions(intercept_cli_tests PRIVATE
+  INTERCEPT_CLI="$<TARGET_FILE:intercept>")
+add_dependencies(intercept_cli_tests intercept)

@@ -1,0 +1,19 @@
+// Predicts where a thrown ball lands through the installed intercept package,
+// and builds an estimator by name.
+#include <intercept/estimation/estimator_registry.hpp>
+#include <intercept/prediction/predictor.hpp>
+
+#include <cstdio>
+
+int main() {
+  const intercept::prediction::Predictor predictor;  // paper's ball, Morrison drag, rk4
+  intercept::prediction::BallState state;
+  state.p_world = Eigen::Vector3d(0.0, 0.0, 2.0);
+  state.v_world = Eigen::Vector3d(4.0, 0.0, 3.0);
+  const intercept::prediction::PredictedPath path = predictor.predict(state);
+  const auto& end = path.final();
+  std::printf("landing at t = %.4f s, p = (%.4f, %.4f, %.4f) m; %zu estimators available\n",
+              end.t_s, end.p_world.x(), end.p_world.y(), end.p_world.z(),
+              intercept::estimation::estimator_names().size());
+  return end.p_world.x() > 1.0 && end.p_world.x() < 5.0 ? 0 : 1;
+}

@@ -1,0 +1,4 @@
+intercept_add_test_suite(intercept_prediction_tests SOURCES
+  test_drag_model.cpp
+  test_integrators.cpp
+  test_predictor.cpp)

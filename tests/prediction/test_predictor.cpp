@@ -1,0 +1,255 @@
+// Predictor: stop rules, exact crossings, covariance propagation, bad input.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+
+#include <cmath>
+#include <random>
+
+#include "intercept/prediction/error.hpp"
+#include "intercept/prediction/predictor.hpp"
+#include "intercept/testing/matchers.hpp"
+
+namespace intercept::prediction {
+namespace {
+
+BallState throw_state() {
+  BallState state;
+  state.t_s = 0.25;
+  state.p_world = Eigen::Vector3d(0.0, 0.0, 1.8);
+  state.v_world = Eigen::Vector3d(6.0, 2.0, 4.0);
+  state.spin_world = Eigen::Vector3d(0.0, 80.0, 0.0);
+  return state;
+}
+
+Predictor make(IntegratorKind kind, double dt, const StopRule& stop,
+               const FlightModel& model = FlightModel()) {
+  PredictorOptions options;
+  options.integrator = kind;
+  options.dt_s = dt;
+  options.stop = stop;
+  return Predictor(model, options);
+}
+
+struct CrossingCase {
+  const char* name;
+  StopRule rule;
+};
+
+class Crossing : public ::testing::TestWithParam<CrossingCase> {};
+
+TEST_P(Crossing, AgreesWithAFineStepReference) {
+  const StopRule rule = GetParam().rule;
+  const PathPoint reference =
+      make(IntegratorKind::kRk4, 1e-5, rule).predict(throw_state()).final();
+  for (const auto& [kind, dt] : {std::pair{IntegratorKind::kRk4, 1e-3},
+                                 std::pair{IntegratorKind::kRk4, 1e-2},
+                                 std::pair{IntegratorKind::kRk45, 1e-3}}) {
+    const PredictedPath path = make(kind, dt, rule).predict(throw_state());
+    ASSERT_EQ(path.stop_reason, StopReason::kCrossing);
+    const PathPoint& end = path.final();
+    EXPECT_VEC_NEAR(end.p_world, reference.p_world, 1e-6) << to_string(kind) << " dt " << dt;
+    EXPECT_NEAR(end.t_s, reference.t_s, 1e-6);
+    // The final point lies on the plane: a root, not the last step.
+    const Eigen::Vector3d n = rule.normal.normalized();
+    EXPECT_NEAR(n.dot(end.p_world), rule.offset_m / rule.normal.norm(), 1e-9);
+    // It is not just a step end: the crossing time is off the step grid in general.
+    EXPECT_GT(std::abs(std::remainder(end.t_s - 0.25, 1e-2)), 1e-6);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    StopRules, Crossing,
+    ::testing::Values(CrossingCase{"ground", StopRule::ground(0.0)},
+                      CrossingCase{"raised_ground", StopRule::ground(0.76)},
+                      CrossingCase{"vertical_plane", StopRule::plane({1, 0, 0}, 2.5)},
+                      CrossingCase{"tilted_plane", StopRule::plane({2, 1, 0.5}, 6.0)}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+TEST(Predictor, GroundIsCrossedDownwardsOnly) {
+  // Thrown up from the ground: the start (z = 0) is not a landing.
+  BallState state;
+  state.v_world = Eigen::Vector3d(2, 0, 5);
+  const PredictedPath path = make(IntegratorKind::kRk4, 1e-3, StopRule::ground()).predict(state);
+  EXPECT_EQ(path.stop_reason, StopReason::kCrossing);
+  EXPECT_GT(path.final().t_s, 0.8);
+  EXPECT_LT(path.final().v_world.z(), 0.0);
+}
+
+TEST(Predictor, HorizonEndsExactlyAtTheHorizon) {
+  const PredictedPath path =
+      make(IntegratorKind::kRk4, 3e-3, StopRule::horizon(0.5)).predict(throw_state());
+  EXPECT_EQ(path.stop_reason, StopReason::kHorizon);
+  EXPECT_DOUBLE_EQ(path.final().t_s, 0.75);
+  for (std::size_t i = 1; i < path.points.size(); ++i) {
+    ASSERT_GT(path.points[i].t_s, path.points[i - 1].t_s);
+  }
+}
+
+TEST(Predictor, AnUnreachablePlaneStopsAtTheMaximumHorizon) {
+  PredictorOptions options;
+  options.stop = StopRule::plane({0, 0, 1}, 50.0);  // 50 m up: never reached
+  options.max_horizon_s = 2.0;
+  const PredictedPath path = Predictor(FlightModel(), options).predict(throw_state());
+  EXPECT_EQ(path.stop_reason, StopReason::kMaxHorizon);
+  EXPECT_NEAR(path.final().t_s, 2.25, 1e-12);
+}
+
+TEST(Predictor, InterpolatesBetweenPathPoints) {
+  const Predictor coarse = make(IntegratorKind::kRk4, 1e-3, StopRule::horizon(0.6));
+  const PredictedPath path = coarse.predict(throw_state());
+  const Predictor to_time = make(IntegratorKind::kRk4, 1e-4, StopRule::horizon(0.3337));
+  const PathPoint direct = to_time.predict(throw_state()).final();
+  const PathPoint interpolated = path.at(0.25 + 0.3337);
+  EXPECT_VEC_NEAR(interpolated.p_world, direct.p_world, 1e-8);
+  EXPECT_VEC_NEAR(interpolated.v_world, direct.v_world, 1e-5);
+}
+
+TEST(Predictor, EstimatedDragParameterReplacesTheModelsDrag) {
+  BallState state = throw_state();
+  state.drag_k = 0.15;
+  FlightModel::Options options;
+  options.drag = DragModel::direct_k(0.15);
+  const PathPoint with_k = make(IntegratorKind::kRk4, 1e-3, StopRule::ground()).predict(state).final();
+  state.drag_k.reset();
+  const PathPoint model_k = make(IntegratorKind::kRk4, 1e-3, StopRule::ground(), FlightModel(options))
+                                .predict(state)
+                                .final();
+  EXPECT_VEC_NEAR(with_k.p_world, model_k.p_world, 1e-12);
+}
+
+// Sample covariance of 10,000 perturbed initial states, propagated one by one.
+Eigen::MatrixXd monte_carlo_covariance(const Predictor& predictor, const BallState& mean,
+                                       int runs, int seed) {
+  const auto n = mean.covariance.rows();
+  const Eigen::MatrixXd L = mean.covariance.llt().matrixL();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd samples(6, runs);
+  PredictedPath path;
+  for (int r = 0; r < runs; ++r) {
+    Eigen::VectorXd z(n);
+    for (Eigen::Index i = 0; i < n; ++i) z[i] = normal(rng);
+    const Eigen::VectorXd dx = L * z;
+    BallState state = mean;
+    state.covariance.resize(0, 0);
+    state.p_world += dx.segment<3>(0);
+    state.v_world += dx.segment<3>(3);
+    if (mean.drag_k) state.drag_k = *mean.drag_k + dx[6];
+    if (n >= 9) state.spin_world += dx.tail<3>();
+    EXPECT_EQ(predictor.predict(state, path), PredictStatus::kOk);
+    samples.col(r) << path.final().p_world, path.final().v_world;
+  }
+  const Eigen::VectorXd mu = samples.rowwise().mean();
+  const Eigen::MatrixXd centered = samples.colwise() - mu;
+  return centered * centered.transpose() / (runs - 1);
+}
+
+TEST(Covariance, MatchesMonteCarloAfterHalfASecond) {
+  const Predictor predictor = make(IntegratorKind::kRk4, 1e-3, StopRule::horizon(0.5));
+  // GIVEN 1 cm / 0.1 m/s uncertainty on p, v; then also k (7x7) and spin (10x10).
+  for (const int n : {6, 7, 10}) {
+    BallState state = throw_state();
+    if (n >= 7) state.drag_k = 0.14;
+    state.covariance = Eigen::MatrixXd::Zero(n, n);
+    state.covariance.diagonal().head<3>().setConstant(1e-4);
+    state.covariance.diagonal().segment<3>(3).setConstant(1e-2);
+    state.covariance(0, 3) = state.covariance(3, 0) = 0.5e-3;  // some correlation
+    if (n >= 7) state.covariance(6, 6) = 0.02 * 0.02;
+    if (n == 10) state.covariance.diagonal().tail<3>().setConstant(30.0 * 30.0);
+    // WHEN propagated linearly
+    const PredictedPath path = predictor.predict(state);
+    ASSERT_EQ(path.covariance.size(), path.points.size());
+    ASSERT_EQ(path.final_covariance.rows(), n);
+    const Eigen::Matrix<double, 6, 6> linear = path.covariance.back();
+    // THEN it matches 10,000 nonlinear propagations within 5% (trace)
+    const Eigen::MatrixXd sampled = monte_carlo_covariance(predictor, state, 10000, 11 + n);
+    EXPECT_NEAR(linear.trace() / sampled.trace(), 1.0, 0.05) << "n = " << n;
+    const double position_ratio =
+        linear.topLeftCorner<3, 3>().trace() / sampled.topLeftCorner(3, 3).trace();
+    EXPECT_NEAR(position_ratio, 1.0, 0.05);
+    // and stays symmetric positive definite
+    EXPECT_LT((linear - linear.transpose()).cwiseAbs().maxCoeff(), 1e-15);
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> cholesky(linear);
+    EXPECT_EQ(cholesky.info(), Eigen::Success);
+  }
+}
+
+TEST(Covariance, AtACrossingIsPropagatedToTheCrossingTime) {
+  BallState state = throw_state();
+  state.covariance = Eigen::MatrixXd::Identity(6, 6) * 1e-4;
+  const PredictedPath path = make(IntegratorKind::kRk4, 1e-2, StopRule::ground()).predict(state);
+  // The same time by a horizon rule gives the same covariance.
+  const double horizon = path.final().t_s - state.t_s;
+  const PredictedPath same =
+      make(IntegratorKind::kRk4, 1e-2, StopRule::horizon(horizon)).predict(state);
+  EXPECT_LT((path.covariance.back() - same.covariance.back()).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(BadInput, NonFiniteStatesAndBadCovariancesAreRefusedWithAStatus) {
+  const Predictor predictor;
+  PredictedPath path;
+  BallState state = throw_state();
+  state.v_world.x() = std::nan("");
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kNotFinite);
+  EXPECT_TRUE(path.points.empty());
+  state = throw_state();
+  state.p_world.z() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kNotFinite);
+  state = throw_state();
+  state.drag_k = -0.1;
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kNotFinite);
+  state = throw_state();
+  state.covariance = Eigen::MatrixXd::Identity(5, 5);
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
+  state.covariance = Eigen::MatrixXd::Identity(7, 7);  // 7 needs drag_k
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
+  state.covariance = Eigen::MatrixXd::Identity(6, 6);
+  state.covariance(2, 2) = std::nan("");
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
+  EXPECT_THROW(predictor.predict(state), Error);
+}
+
+TEST(BadInput, AbsurdSpeedsDivergeWithAStatusNotGarbage) {
+  const Predictor predictor;
+  PredictedPath path;
+  BallState state = throw_state();
+  state.v_world = Eigen::Vector3d(1e9, 0, 0);
+  const PredictStatus status = predictor.predict(state, path);
+  if (status == PredictStatus::kOk) {
+    for (const auto& q : path.points) ASSERT_TRUE(q.p_world.allFinite() && q.v_world.allFinite());
+  } else {
+    EXPECT_EQ(status, PredictStatus::kDiverged);
+    EXPECT_TRUE(path.points.empty());
+  }
+}
+
+TEST(BadInput, InvalidOptionsThrowAtConstructionNamingTheField) {
+  const auto message = [](PredictorOptions options) {
+    try {
+      Predictor predictor(FlightModel(), options);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  PredictorOptions options;
+  options.dt_s = 0.0;
+  EXPECT_NE(message(options).find("dt"), std::string::npos);
+  options = {};
+  options.dt_s = -1e-3;
+  EXPECT_NE(message(options).find("dt"), std::string::npos);
+  options = {};
+  options.stop = StopRule::plane(Eigen::Vector3d::Zero(), 1.0);
+  EXPECT_NE(message(options).find("normal"), std::string::npos);
+  options = {};
+  options.stop = StopRule::horizon(-1.0);
+  EXPECT_NE(message(options).find("horizon"), std::string::npos);
+  options = {};
+  options.rk45_tolerance = 0.0;
+  EXPECT_NE(message(options).find("tolerance"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace intercept::prediction

@@ -1,0 +1,61 @@
+#include "intercept/testing/run_command.hpp"
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+namespace intercept::testing {
+namespace {
+
+std::string quote(const std::string& text) {
+  std::string quoted = "'";
+  for (char c : text) {
+    if (c == '\'') {
+      quoted += "'\\''";
+    } else {
+      quoted += c;
+    }
+  }
+  return quoted + "'";
+}
+
+std::string slurp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+std::string make_temp_dir(const std::string& prefix) {
+  std::random_device device;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const auto path = std::filesystem::temp_directory_path() /
+                      (prefix + "-" + std::to_string(device()) + std::to_string(attempt));
+    if (std::filesystem::create_directory(path)) return path.string();
+  }
+  return std::filesystem::temp_directory_path().string();
+}
+
+CommandResult run_command(const std::string& program, const std::vector<std::string>& args) {
+  const std::filesystem::path dir = make_temp_dir("intercept-run");
+  std::string command = quote(program);
+  for (const auto& arg : args) command.append(" ").append(quote(arg));
+  // (append, not operator+: GCC 12 warns falsely on `" >" + std::string`, -Wrestrict)
+  command.append(" >").append(quote((dir / "out").string()));
+  command.append(" 2>").append(quote((dir / "err").string()));
+  const int status = std::system(command.c_str());
+  CommandResult result;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  result.out = slurp(dir / "out");
+  result.err = slurp(dir / "err");
+  std::filesystem::remove_all(dir);
+  return result;
+}
+
+}  // namespace intercept::testing

@@ -1,0 +1,65 @@
+#include "cli_common.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+#include "intercept/prediction/error.hpp"
+
+namespace intercept::cli {
+
+std::vector<double> parse_numbers(const std::string& text, std::size_t count,
+                                  const std::string& flag) {
+  std::vector<double> values;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = text.find(',', start);
+    const std::string item = text.substr(start, end == std::string::npos ? end : end - start);
+    double value = 0.0;
+    const auto result = std::from_chars(item.data(), item.data() + item.size(), value);
+    if (item.empty() || result.ec != std::errc() || result.ptr != item.data() + item.size() ||
+        !std::isfinite(value)) {
+      std::ostringstream msg;
+      msg << flag << ": expected " << count << " comma-separated finite numbers, got '" << text
+          << "'";
+      throw Error(msg.str());
+    }
+    values.push_back(value);
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  if (values.size() != count) {
+    std::ostringstream msg;
+    msg << flag << ": expected " << count << " comma-separated finite numbers, got "
+        << values.size() << " in '" << text << "'";
+    throw Error(msg.str());
+  }
+  return values;
+}
+
+Eigen::Vector3d parse_vector3(const std::string& text, const std::string& flag) {
+  const std::vector<double> v = parse_numbers(text, 3, flag);
+  return {v[0], v[1], v[2]};
+}
+
+void require_positive(double value, const std::string& flag) {
+  if (!(std::isfinite(value) && value > 0.0)) {
+    std::ostringstream msg;
+    msg << flag << ": must be finite and > 0, got " << value;
+    throw Error(msg.str());
+  }
+}
+
+nlohmann::json to_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+nlohmann::json to_json(const Eigen::MatrixXd& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace intercept::cli

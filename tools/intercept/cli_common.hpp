@@ -1,0 +1,39 @@
+#pragma once
+// Shared pieces of the `intercept` command-line tool: the command registry,
+// strict parsing of vector flags, and JSON helpers.
+
+#include <CLI/CLI.hpp>
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace intercept::cli {
+
+/// A subcommand: its CLI11 app (options bound) and what runs it. run() returns
+/// the exit code; bad input is reported by throwing intercept::Error (exit 2).
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+// One function per command, each in its own cmd_*.cpp.
+Command add_list_command(CLI::App& root);
+Command add_predict_command(CLI::App& root);
+Command add_fit_command(CLI::App& root);
+Command add_evaluate_command(CLI::App& root);
+
+/// "X,Y,Z" with exactly `count` finite numbers; throws intercept::Error naming `flag`.
+std::vector<double> parse_numbers(const std::string& text, std::size_t count,
+                                  const std::string& flag);
+Eigen::Vector3d parse_vector3(const std::string& text, const std::string& flag);
+
+/// Throws intercept::Error("<flag>: must be finite and > 0, got <value>") unless it is.
+void require_positive(double value, const std::string& flag);
+
+nlohmann::json to_json(const Eigen::Vector3d& v);
+nlohmann::json to_json(const Eigen::MatrixXd& m);  ///< row-major nested arrays
+
+}  // namespace intercept::cli

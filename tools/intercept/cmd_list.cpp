@@ -1,0 +1,56 @@
+// intercept list [KIND] [--json]: the names the other commands accept.
+
+#include <iostream>
+
+#include "cli_common.hpp"
+#include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/prediction/error.hpp"
+
+namespace intercept::cli {
+namespace {
+
+struct ListArgs {
+  std::string kind;
+  bool json = false;
+};
+
+std::vector<std::pair<std::string, std::vector<std::string>>> catalogue() {
+  return {
+      {"estimators", estimation::estimator_names()},
+      {"integrators", {"paper-euler", "rk4", "rk45"}},
+      {"drag-models", {"morrison", "cd=V", "k=V"}},
+  };
+}
+
+}  // namespace
+
+Command add_list_command(CLI::App& root) {
+  auto args = std::make_shared<ListArgs>();
+  CLI::App* app = root.add_subcommand(
+      "list", "List the names other commands accept: estimators, integrators, drag-models");
+  app->add_option("kind", args->kind, "Only this kind, one name per line");
+  app->add_flag("--json", args->json, "One JSON document on stdout");
+  return {app, [args]() {
+            const auto entries = catalogue();
+            if (args->json) {
+              nlohmann::json out;
+              for (const auto& [kind, names] : entries) {
+                if (args->kind.empty() || args->kind == kind) out[kind] = names;
+              }
+              if (out.is_null()) throw Error("list: unknown kind '" + args->kind + "'");
+              std::cout << out.dump(2) << "\n";
+              return 0;
+            }
+            bool found = false;
+            for (const auto& [kind, names] : entries) {
+              if (!args->kind.empty() && args->kind != kind) continue;
+              found = true;
+              if (args->kind.empty()) std::cout << "# " << kind << "\n";
+              for (const auto& name : names) std::cout << name << "\n";
+            }
+            if (!found) throw Error("list: unknown kind '" + args->kind + "'");
+            return 0;
+          }};
+}
+
+}  // namespace intercept::cli
