@@ -1,5 +1,7 @@
 #include "intercept/prediction/flight_model.hpp"
 
+#include <unsupported/Eigen/AutoDiff>
+
 #include <limits>
 #include <sstream>
 
@@ -28,9 +30,20 @@ FlightModel::FlightModel(const Options& options) : options_(options) {
   reynolds_per_speed_ = ball.diameter_m / air.kinematic_viscosity_m2_s;
   stokes_factor_ = drag_area_factor_ * 24.0 * air.kinematic_viscosity_m2_s / ball.diameter_m;
   switch (options_.drag.kind) {
-    case DragModel::Kind::kMorrison:
+    case DragModel::Kind::kMorrison: {
       constant_k_ = 0.0;
+      using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, 1, 1>>;
+      const auto knots = static_cast<std::size_t>(kTableMaxSpeed * kTableKnotsPerSpeed) + 2;
+      auto table = std::make_shared<std::vector<double>>(2 * knots);
+      for (std::size_t i = 0; i < knots; ++i) {
+        const Dual speed(static_cast<double>(i) / kTableKnotsPerSpeed, 1, 0);
+        const Dual m = morrison_cd_times_re(Dual(reynolds_per_speed_ * speed));
+        (*table)[2 * i] = m.value();
+        (*table)[2 * i + 1] = m.derivatives()[0];
+      }
+      morrison_table_ = std::move(table);
       break;
+    }
     case DragModel::Kind::kConstantCd:
       constant_k_ = drag_area_factor_ * options_.drag.cd;
       break;

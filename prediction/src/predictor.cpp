@@ -246,7 +246,8 @@ PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
       }
       a_next = accel(v_next);
     }
-    if (!finite(p_next) || !finite(v_next) || !finite(a_next)) {
+    // One test for all nine: a NaN or inf anywhere makes the sum non-finite.
+    if (!std::isfinite(p_next.sum() + v_next.sum() + a_next.sum())) {
       path.clear();
       return PredictStatus::kDiverged;
     }

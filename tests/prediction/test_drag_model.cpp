@@ -35,6 +35,24 @@ TEST(MorrisonCd, EqualsThePapersEquation2) {
   }
 }
 
+TEST(FlightModel, TabulatedMorrisonDragMatchesEquation2) {
+  // The double path reads a table between 1 and 64 m/s; the templated path does not.
+  using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, 1, 1>>;
+  const FlightModel model;
+  double worst = 0.0;
+  for (double speed = 0.01; speed < 100.0; speed += 0.0007) {
+    const double tabulated = model.drag_times_speed(speed * speed);
+    const double exact = model.drag_times_speed(Dual(speed * speed)).value();
+    worst = std::max(worst, std::abs(tabulated / exact - 1.0));
+    // Against the paper's formula: k |v| = rho A Cd |v| / (2 m).
+    ASSERT_NEAR(tabulated,
+                model.drag_area_factor() * paper_eq2(model.reynolds_per_speed() * speed) * speed,
+                4e-10 * tabulated)
+        << "speed " << speed;
+  }
+  EXPECT_LT(worst, 4e-10);
+}
+
 TEST(MorrisonCd, IsPositiveAndContinuousFromRe1To1e6) {
   double previous = morrison_cd(1.0);
   const int samples = 200000;
@@ -117,8 +135,8 @@ TEST(FlightModel, AccelerationIsGravityMinusDragAlongVelocityPlusMagnus) {
   const Eigen::Vector3d v(3.0, -4.0, 0.0);  // |v| = 5
   const Eigen::Vector3d spin(0.0, 0.0, 100.0);
   const Eigen::Vector3d a = model.acceleration(v, spin);
-  const Eigen::Vector3d expected = Eigen::Vector3d(0, 0, -9.81) - 0.15 * 5.0 * v +
-                                   model.magnus_coefficient() * spin.cross(v);
+  const Eigen::Vector3d expected =
+      Eigen::Vector3d(0, 0, -9.81) - 0.15 * 5.0 * v + model.magnus_coefficient() * spin.cross(v);
   EXPECT_VEC_NEAR(a, expected, 1e-12);
   // c_M = rho A r / (2 m) for C_M = 1.
   EXPECT_NEAR(model.magnus_coefficient(), 1.225 * M_PI * 0.0004 * 0.02 / 0.0054, 1e-15);
@@ -170,9 +188,13 @@ TEST(FlightModel, TemplatedJacobianMatchesFiniteDifferences) {
         numeric.col(j) = (model.acceleration(vp, wp) - model.acceleration(vm, wm)) / (2 * h);
       }
       ASSERT_LT((J_a_vw - numeric).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + numeric.norm()))
-          << "v = " << v.transpose() << "\nJ =\n" << J_a_vw << "\nnumeric =\n" << numeric;
-      // Values of the dual path equal the double path.
-      for (int i = 0; i < 3; ++i) ASSERT_NEAR(ad[i].value(), model.acceleration(v, w)[i], 1e-12);
+          << "v = " << v.transpose() << "\nJ =\n"
+          << J_a_vw << "\nnumeric =\n"
+          << numeric;
+      // Values of the dual path (Eq. 2 evaluated directly) equal the double path
+      // (tabulated between 1 and 64 m/s) to the table's accuracy.
+      const Eigen::Vector3d a = model.acceleration(v, w);
+      for (int i = 0; i < 3; ++i) ASSERT_NEAR(ad[i].value(), a[i], 1e-9 * a.norm());
     }
   }
 }

@@ -79,8 +79,8 @@ TEST(Drag, FallingBallReachesTheTerminalSpeed) {
 
 TEST(Drag, MechanicalEnergyNeverIncreases) {
   for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kRk45}) {
-    const PredictedPath path = run(FlightModel(), kind, 1e-3, 2.0, Eigen::Vector3d(0, 0, 1),
-                                   Eigen::Vector3d(10, 3, 8));
+    const PredictedPath path =
+        run(FlightModel(), kind, 1e-3, 2.0, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(10, 3, 8));
     double previous = std::numeric_limits<double>::infinity();
     for (const PathPoint& q : path.points) {
       const double energy = 0.5 * q.v_world.squaredNorm() + 9.81 * q.p_world.z();
@@ -123,19 +123,17 @@ TEST(Convergence, PaperEulerIsFirstOrderWithDrag) {
         .final()
         .p_world;
   };
-  const Eigen::Vector3d reference =
-      run(FlightModel(), IntegratorKind::kRk4, 1e-4, 1.0, Eigen::Vector3d(0, 0, 1),
-          Eigen::Vector3d(12, 0, 9))
-          .final()
-          .p_world;
+  const Eigen::Vector3d reference = run(FlightModel(), IntegratorKind::kRk4, 1e-4, 1.0,
+                                        Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(12, 0, 9))
+                                        .final()
+                                        .p_world;
   const double ratio = (final_z(0.02) - reference).norm() / (final_z(0.01) - reference).norm();
   EXPECT_NEAR(ratio, 2.0, 0.2);
 }
 
 TEST(Convergence, Rk45MeetsItsToleranceAgainstAFineRk4Reference) {
   const Eigen::Vector3d p0(0, 0, 1), v0(15, 4, 10);
-  const PathPoint reference =
-      run(FlightModel(), IntegratorKind::kRk4, 1e-5, 1.5, p0, v0).final();
+  const PathPoint reference = run(FlightModel(), IntegratorKind::kRk4, 1e-5, 1.5, p0, v0).final();
   for (const double tolerance : {1e-6, 1e-8, 1e-10}) {
     PredictorOptions options;
     options.integrator = IntegratorKind::kRk45;

@@ -41,11 +41,10 @@ class Crossing : public ::testing::TestWithParam<CrossingCase> {};
 
 TEST_P(Crossing, AgreesWithAFineStepReference) {
   const StopRule rule = GetParam().rule;
-  const PathPoint reference =
-      make(IntegratorKind::kRk4, 1e-5, rule).predict(throw_state()).final();
-  for (const auto& [kind, dt] : {std::pair{IntegratorKind::kRk4, 1e-3},
-                                 std::pair{IntegratorKind::kRk4, 1e-2},
-                                 std::pair{IntegratorKind::kRk45, 1e-3}}) {
+  const PathPoint reference = make(IntegratorKind::kRk4, 1e-5, rule).predict(throw_state()).final();
+  for (const auto& [kind, dt] :
+       {std::pair{IntegratorKind::kRk4, 1e-3}, std::pair{IntegratorKind::kRk4, 1e-2},
+        std::pair{IntegratorKind::kRk45, 1e-3}}) {
     const PredictedPath path = make(kind, dt, rule).predict(throw_state());
     ASSERT_EQ(path.stop_reason, StopReason::kCrossing);
     const PathPoint& end = path.final();
@@ -111,17 +110,19 @@ TEST(Predictor, EstimatedDragParameterReplacesTheModelsDrag) {
   state.drag_k = 0.15;
   FlightModel::Options options;
   options.drag = DragModel::direct_k(0.15);
-  const PathPoint with_k = make(IntegratorKind::kRk4, 1e-3, StopRule::ground()).predict(state).final();
+  const PathPoint with_k =
+      make(IntegratorKind::kRk4, 1e-3, StopRule::ground()).predict(state).final();
   state.drag_k.reset();
-  const PathPoint model_k = make(IntegratorKind::kRk4, 1e-3, StopRule::ground(), FlightModel(options))
-                                .predict(state)
-                                .final();
+  const PathPoint model_k =
+      make(IntegratorKind::kRk4, 1e-3, StopRule::ground(), FlightModel(options))
+          .predict(state)
+          .final();
   EXPECT_VEC_NEAR(with_k.p_world, model_k.p_world, 1e-12);
 }
 
 // Sample covariance of 10,000 perturbed initial states, propagated one by one.
-Eigen::MatrixXd monte_carlo_covariance(const Predictor& predictor, const BallState& mean,
-                                       int runs, int seed) {
+Eigen::MatrixXd monte_carlo_covariance(const Predictor& predictor, const BallState& mean, int runs,
+                                       int seed) {
   const auto n = mean.covariance.rows();
   const Eigen::MatrixXd L = mean.covariance.llt().matrixL();
   std::mt19937 rng(seed);

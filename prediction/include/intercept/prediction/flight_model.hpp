@@ -16,11 +16,19 @@
 //
 // All accelerations are templated on the scalar so that ceres::Jet and
 // Eigen::AutoDiffScalar pass through (estimation fits through them).
+//
+// Speed: with Morrison drag, plain `double` evaluations at speeds in
+// [1, 64) m/s read Cd(Re) Re / 24 from a cubic Hermite table of the exact
+// correlation (knots every 1/32 m/s, relative error < 4e-10, checked by the
+// tests); other speeds and every other scalar type evaluate Eq. 2 directly.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <memory>
+#include <type_traits>
+#include <vector>
 
 #include "intercept/prediction/ball_parameters.hpp"
 #include "intercept/prediction/drag_model.hpp"
@@ -77,7 +85,16 @@ class FlightModel {
                                  const Vector3<T>& spin_world) const;
 
  private:
+  static constexpr double kTableMinSpeed = 1.0;        // [m/s]
+  static constexpr double kTableMaxSpeed = 64.0;       // [m/s]
+  static constexpr double kTableKnotsPerSpeed = 32.0;  // [s/m]
+  /// Cd(Re) Re / 24 at `speed` from the table; precondition: speed in [kTableMinSpeed,
+  /// kTableMaxSpeed).
+  double tabulated_morrison(double speed) const;
+
   Options options_;
+  // Interleaved (value, d/ds) of Cd Re / 24 at the knots s_i = i / kTableKnotsPerSpeed.
+  std::shared_ptr<const std::vector<double>> morrison_table_;
   double drag_area_factor_ = 0.0;
   double reynolds_per_speed_ = 0.0;
   double stokes_factor_ = 0.0;  // drag_area_factor * 24 nu / D
@@ -95,9 +112,26 @@ T FlightModel::drag_times_speed(const T& speed_squared) const {
   const T speed = sqrt(speed_squared);
   if (options_.drag.kind == DragModel::Kind::kMorrison) {
     // k |v| = (rho A / 2m) Cd(Re) |v| = (rho A / 2m) (24 nu / D) [Cd Re / 24]
+    if constexpr (std::is_same_v<T, double>) {
+      if (speed >= kTableMinSpeed && speed < kTableMaxSpeed) {
+        return stokes_factor_ * tabulated_morrison(speed);
+      }
+    }
     return stokes_factor_ * morrison_cd_times_re(T(reynolds_per_speed_ * speed));
   }
   return constant_k_ * speed;
+}
+
+inline double FlightModel::tabulated_morrison(double speed) const {
+  const double x = speed * kTableKnotsPerSpeed;
+  const auto i = static_cast<std::size_t>(x);
+  const double t = x - static_cast<double>(i);
+  const double* knot = morrison_table_->data() + 2 * i;  // m_i, dm_i, m_i+1, dm_i+1
+  const double h = 1.0 / kTableKnotsPerSpeed;
+  const double t2 = t * t;
+  const double t3 = t2 * t;
+  return (2 * t3 - 3 * t2 + 1) * knot[0] + (t3 - 2 * t2 + t) * h * knot[1] +
+         (3 * t2 - 2 * t3) * knot[2] + (t3 - t2) * h * knot[3];
 }
 
 template <typename T>
