@@ -53,6 +53,21 @@ FlightModel::FlightModel(const Options& options) : options_(options) {
   }
   magnus_coefficient_ = options_.magnus_lift_coefficient * air.density_kg_m3 * ball.area_m2() *
                         ball.radius_m() / (2.0 * ball.mass_kg);
+  // Finite inputs can still overflow or underflow into unusable coefficients
+  // (a 1e200 m ball, a 1e-320 kg one): refuse them here, not in the stepping loop.
+  for (const auto& [name, value] :
+       {std::pair{"drag area factor rho A / 2m", drag_area_factor_},
+        std::pair{"Reynolds factor D / nu", reynolds_per_speed_},
+        std::pair{"Stokes factor", stokes_factor_}, std::pair{"drag k", constant_k_},
+        std::pair{"Magnus coefficient", magnus_coefficient_}}) {
+    if (!std::isfinite(value)) {
+      std::ostringstream msg;
+      msg << "flight model: " << name << " is not finite (" << value << ") for mass "
+          << ball.mass_kg << " kg, diameter " << ball.diameter_m << " m, density "
+          << air.density_kg_m3 << ", viscosity " << air.kinematic_viscosity_m2_s;
+      throw Error(msg.str());
+    }
+  }
 }
 
 double FlightModel::drag_parameter(double speed_m_s) const {

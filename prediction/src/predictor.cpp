@@ -16,6 +16,9 @@ constexpr int kAugmentedDim = 10;  // p, v, k, w
 using AugmentedJacobian = Eigen::Matrix<double, kAugmentedDim, kAugmentedDim>;
 using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, kAugmentedDim, 1>>;
 using Dual3 = Eigen::Matrix<Dual, 3, 1>;
+// At most 10x10 and never on the heap: propagation does not allocate per step.
+using CovarianceMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kAugmentedDim, kAugmentedDim>;
 
 bool finite(const Eigen::Vector3d& x) { return x.allFinite(); }
 
@@ -53,12 +56,13 @@ struct StepInterpolant {
   }
 };
 
-// Root in s of n . p(s) - d on [0, 1], given opposite signs (or a zero) at the
+// Root in s of n . p(s) - d on [s0, s1], given opposite signs (or a zero) at the
 // ends: Newton steps kept inside a shrinking bracket, bisection as fallback.
-double crossing_fraction(const StepInterpolant& step, const StopRule& rule, double g0, double g1) {
-  if (g1 == 0.0) return 1.0;
-  double lo = 0.0, hi = 1.0, g_lo = g0;
-  double s = g0 / (g0 - g1);  // secant start
+double crossing_fraction(const StepInterpolant& step, const StopRule& rule, double s0, double g0,
+                         double s1, double g1) {
+  if (g1 == 0.0) return s1;
+  double lo = s0, hi = s1, g_lo = g0;
+  double s = s0 + (s1 - s0) * g0 / (g0 - g1);  // secant start
   for (int iteration = 0; iteration < 100; ++iteration) {
     const double g = plane_value(rule, step.position(s));
     if (g == 0.0) return s;
@@ -135,9 +139,12 @@ std::optional<CovarianceLayout> covariance_layout(const BallState& state) {
   const auto n = state.covariance.rows();
   if (n == 0 && state.covariance.cols() == 0) return CovarianceLayout{};
   if (state.covariance.cols() != n) return std::nullopt;
-  const bool has_k = state.drag_k.has_value();
-  const bool has_spin = (n == 9 && !has_k) || n == 10;
-  if (n != 6 + (has_k ? 1 : 0) + (has_spin ? 3 : 0)) return std::nullopt;
+  // By size: 6 = p, v; 7 = p, v, k; 9 = p, v, w; 10 = p, v, k, w. A k without a
+  // covariance entry (6 or 9) is taken as exactly known.
+  if (n != 6 && n != 7 && n != 9 && n != 10) return std::nullopt;
+  const bool has_k = n == 7 || n == 10;
+  const bool has_spin = n >= 9;
+  if (has_k && !state.drag_k) return std::nullopt;
   CovarianceLayout layout;
   for (int i = 0; i < 6; ++i) layout.index[layout.size++] = i;
   if (has_k) layout.index[layout.size++] = 6;
@@ -155,33 +162,55 @@ struct IntegrationContext {
   PredictedPath& path;
 };
 
+// Span of the prediction [s]: the horizon (capped by max_horizon_s) or max_horizon_s.
+double prediction_span(const PredictorOptions& options) {
+  return options.stop.kind == StopRule::Kind::kHorizon
+             ? std::min(options.stop.horizon_s, options.max_horizon_s)
+             : options.max_horizon_s;
+}
+
+// Root in s of n . v(s) (the extremum of the plane distance) in [0, 1], given
+// opposite signs at the ends; bisection is enough (called only on touches).
+double extremum_fraction(const StepInterpolant& step, const Eigen::Vector3d& normal, double rate0) {
+  double lo = 0.0, hi = 1.0;
+  for (int iteration = 0; iteration < 60; ++iteration) {
+    const double mid = 0.5 * (lo + hi);
+    const double rate = normal.dot(step.velocity(mid));
+    if ((rate < 0.0) == (rate0 < 0.0)) {
+      lo = mid;
+    } else {
+      hi = mid;
+    }
+  }
+  return 0.5 * (lo + hi);
+}
+
 template <typename Accel>
 PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
   const FlightModel& model = context.model;
   const PredictorOptions& options = context.options;
   const BallState& state = context.state;
-  const CovarianceLayout* layout = &context.layout;
+  const CovarianceLayout& layout = context.layout;
   PredictedPath& path = context.path;
-  const bool with_covariance = layout->size > 0;
+  const bool with_covariance = layout.size > 0;
   const Eigen::Vector3d& spin = state.spin_world;
   const std::optional<double>& drag_k = state.drag_k;
 
   const StopRule& stop = options.stop;
   const bool horizon_rule = stop.kind == StopRule::Kind::kHorizon;
-  const double t_end = state.t_s + (horizon_rule ? std::min(stop.horizon_s, options.max_horizon_s)
-                                                 : options.max_horizon_s);
-  const bool downward_only = stop.kind == StopRule::Kind::kGround;
-  // Side of the plane the ball starts on: +1, -1, or 0 (on it: taken from the first step).
-  double side = 0.0;
-  if (!horizon_rule) {
-    const double g0 = plane_value(stop, state.p_world);
-    side = downward_only ? 1.0 : (g0 > 0.0 ? 1.0 : (g0 < 0.0 ? -1.0 : 0.0));
-  }
+  const bool ground_rule = stop.kind == StopRule::Kind::kGround;
+  // Time is integrated as elapsed time from t0, so that epoch-sized t0 keep full step precision.
+  const double span = prediction_span(options);
+  const double min_step = 1e-12 * std::max(1.0, span);
 
-  Eigen::MatrixXd covariance;
+  CovarianceMatrix covariance;
   const auto record_covariance = [&]() {
-    Eigen::Matrix<double, 6, 6> block = covariance.topLeftCorner<6, 6>();
-    path.covariance.push_back(block);
+    path.covariance.push_back(covariance.topLeftCorner<6, 6>());
+  };
+  const auto finish = [&](StopReason reason) {
+    path.stop_reason = reason;
+    if (with_covariance) path.final_covariance = covariance;
+    return PredictStatus::kOk;
   };
   if (with_covariance) {
     covariance = 0.5 * (state.covariance + state.covariance.transpose());
@@ -189,33 +218,50 @@ PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
   }
   const auto propagate = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& v, double h) {
     const AugmentedJacobian full = step_jacobian(model, options.integrator, p, v, spin, drag_k, h);
-    const int n = layout->size;
-    Eigen::MatrixXd jacobian(n, n);
-    for (int r = 0; r < n; ++r) {
-      for (int c = 0; c < n; ++c) jacobian(r, c) = full(layout->index[r], layout->index[c]);
+    CovarianceMatrix jacobian(layout.size, layout.size);
+    for (int r = 0; r < layout.size; ++r) {
+      for (int c = 0; c < layout.size; ++c) {
+        jacobian(r, c) = full(layout.index[r], layout.index[c]);
+      }
     }
-    covariance = jacobian * covariance * jacobian.transpose();
-    covariance = 0.5 * (covariance + covariance.transpose()).eval();
+    const CovarianceMatrix propagated = jacobian * covariance * jacobian.transpose();
+    covariance = 0.5 * (propagated + propagated.transpose());
   };
 
-  double t = state.t_s;
   Eigen::Vector3d p = state.p_world;
   Eigen::Vector3d v = state.v_world;
   Eigen::Vector3d a = accel(v);
-  path.points.push_back({t, p, v});
+  path.points.push_back({state.t_s, p, v});
+
+  // Side of the plane the ball must leave: +1, -1, or 0 (on it: taken from the first
+  // step that leaves it). The ground is crossed downwards only: a ball on or below it
+  // and not rising has landed at t0; one rising from below is armed once above.
+  double side = 0.0;
+  if (!horizon_rule) {
+    const double g0 = plane_value(stop, p);
+    if (ground_rule) {
+      if (g0 <= 0.0 && stop.normal.dot(v) <= 0.0) return finish(StopReason::kCrossing);
+      side = g0 > 0.0 ? 1.0 : 0.0;
+    } else {
+      side = g0 > 0.0 ? 1.0 : (g0 < 0.0 ? -1.0 : 0.0);
+    }
+  }
 
   double h = options.dt_s;
   const bool adaptive = options.integrator == IntegratorKind::kRk45;
-  if (!adaptive) {
-    const double expected = std::ceil((t_end - t) / h) + 2.0;
-    path.points.reserve(static_cast<std::size_t>(std::min(expected, 1e5)));
+  if (adaptive) {
+    h = std::min(h, options.rk45_max_dt_s);
+  } else {
+    path.points.reserve(static_cast<std::size_t>(std::min(std::ceil(span / h) + 2.0, 1e5)));
   }
-  if (adaptive) h = std::min(h, options.rk45_max_dt_s);
-  const double min_step = 1e-12 * std::max(1.0, std::abs(t_end));
 
-  while (t < t_end) {
-    const bool last = t + h >= t_end - min_step;
-    const double step = last ? t_end - t : h;
+  double elapsed = 0.0;
+  while (elapsed < span) {
+    const bool last = elapsed + h >= span - min_step;
+    // Fixed steps land on the grid n h exactly (no accumulated rounding).
+    const double next_elapsed =
+        last ? span : (adaptive ? elapsed + h : static_cast<double>(path.steps + 1) * h);
+    const double step = next_elapsed - elapsed;
     Eigen::Vector3d p_next = p, v_next = v, a_next;
     if (adaptive) {
       Eigen::Vector3d e_p, e_v;
@@ -232,6 +278,7 @@ PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
       if (!std::isfinite(err)) return path.clear(), PredictStatus::kDiverged;
       if (err > 1.0) {
         h = step * std::max(0.2, 0.9 * std::pow(err, -0.25));
+        path.rejected_steps += 1;
         if (h < min_step) return path.clear(), PredictStatus::kDiverged;
         continue;
       }
@@ -255,36 +302,60 @@ PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
     if (!horizon_rule) {
       const double g_prev = plane_value(stop, p);
       const double g_next = plane_value(stop, p_next);
-      if (side == 0.0 && g_next != 0.0) {
-        side = g_next > 0.0 ? 1.0 : -1.0;  // started on the plane: leave it first
-      } else if (side != 0.0 && g_next * side <= 0.0 && g_prev * side > 0.0) {
-        const StepInterpolant interpolant{p, v, a, p_next, v_next, a_next, step};
-        const double s = crossing_fraction(interpolant, stop, g_prev, g_next);
-        const double t_cross = t + s * step;
+      const StepInterpolant interpolant{p, v, a, p_next, v_next, a_next, step};
+      // The crossing bracket [s_lo, s_hi] of this step, if the plane is crossed in it.
+      // Both ends may lie on one side while the path dips through the plane and back
+      // within the step (long rk45 steps near an apex): then the extremum of n . p
+      // (where n . v = 0) splits the step.
+      double s_lo = 0.0, g_lo = g_prev, s_hi = -1.0, g_hi = 0.0;
+      const double rate0 = stop.normal.dot(v), rate1 = stop.normal.dot(v_next);
+      if (side != 0.0 && g_prev * side > 0.0) {
+        if (g_next * side <= 0.0) {
+          s_hi = 1.0;
+          g_hi = g_next;
+        } else if (rate0 * side < 0.0 && rate1 * side > 0.0) {
+          const double s_ext = extremum_fraction(interpolant, stop.normal, rate0);
+          const double g_ext = plane_value(stop, interpolant.position(s_ext));
+          if (g_ext * side <= 0.0) {
+            s_hi = s_ext;
+            g_hi = g_ext;
+          }
+        }
+      } else if (side == 0.0 && ground_rule && g_next <= 0.0 && rate0 > 0.0 && rate1 < 0.0) {
+        // Rising from below the ground, over it and back down within one step.
+        const double s_ext = extremum_fraction(interpolant, stop.normal, rate0);
+        const double g_ext = plane_value(stop, interpolant.position(s_ext));
+        if (g_ext > 0.0) {
+          s_lo = s_ext;
+          g_lo = g_ext;
+          s_hi = 1.0;
+          g_hi = g_next;
+        }
+      }
+      if (s_hi > 0.0) {
+        const double s = crossing_fraction(interpolant, stop, s_lo, g_lo, s_hi, g_hi);
         if (with_covariance) propagate(p, v, s * step);
-        path.points.push_back({t_cross, interpolant.position(s), interpolant.velocity(s)});
+        path.points.push_back(
+            {state.t_s + elapsed + s * step, interpolant.position(s), interpolant.velocity(s)});
         if (with_covariance) record_covariance();
         path.steps += 1;
-        path.stop_reason = StopReason::kCrossing;
-        if (with_covariance) path.final_covariance = covariance;
-        return PredictStatus::kOk;
+        return finish(StopReason::kCrossing);
       }
+      if (side == 0.0 && g_next > 0.0) side = 1.0;  // left the plane (or rose above the ground)
+      if (side == 0.0 && g_next < 0.0 && !ground_rule) side = -1.0;
     }
 
     if (with_covariance) propagate(p, v, step);
-    t = last ? t_end : t + step;
+    elapsed = next_elapsed;
     p = p_next;
     v = v_next;
     a = a_next;
-    path.points.push_back({t, p, v});
+    path.points.push_back({state.t_s + elapsed, p, v});
     if (with_covariance) record_covariance();
     path.steps += 1;
   }
-  path.stop_reason = horizon_rule && stop.horizon_s <= options.max_horizon_s
-                         ? StopReason::kHorizon
-                         : StopReason::kMaxHorizon;
-  if (with_covariance) path.final_covariance = covariance;
-  return PredictStatus::kOk;
+  return finish(horizon_rule && stop.horizon_s <= options.max_horizon_s ? StopReason::kHorizon
+                                                                        : StopReason::kMaxHorizon);
 }
 
 }  // namespace
@@ -346,11 +417,13 @@ void PredictorOptions::validate() const {
     msg << "max horizon must be finite and > 0 s, got " << max_horizon_s;
     throw Error(msg.str());
   }
-  if (max_horizon_s / dt_s > 1e8) {
-    msg << "max horizon / dt = " << max_horizon_s / dt_s << " steps is more than 1e8";
+  stop.validate();
+  const double span = prediction_span(*this);
+  if (integrator != IntegratorKind::kRk45 && span / dt_s > kMaxSteps) {
+    msg << "dt " << dt_s << " s over " << span << " s is " << span / dt_s << " steps, more than "
+        << kMaxSteps << " (raise dt or lower the horizon)";
     throw Error(msg.str());
   }
-  stop.validate();
 }
 
 IntegratorKind parse_integrator(const std::string& name) {
@@ -401,7 +474,7 @@ const char* to_string(PredictStatus status) {
 // --- PredictedPath -------------------------------------------------------------
 PathPoint PredictedPath::at(double t_s) const {
   if (points.empty()) return {};
-  if (t_s <= points.front().t_s) return points.front();
+  if (!(t_s > points.front().t_s)) return points.front();  // also NaN
   if (t_s >= points.back().t_s) return points.back();
   const auto upper = std::upper_bound(points.begin(), points.end(), t_s,
                                       [](double t, const PathPoint& q) { return t < q.t_s; });
@@ -427,6 +500,7 @@ void PredictedPath::clear() {
   final_covariance.resize(0, 0);
   stop_reason = StopReason::kHorizon;
   steps = 0;
+  rejected_steps = 0;
 }
 
 // --- Predictor ---------------------------------------------------------------

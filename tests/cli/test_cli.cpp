@@ -54,9 +54,26 @@ TEST(Cli, ListNamesIntegratorsOnePerLine) {
   EXPECT_EQ(doc["integrators"].size(), 3u);
 }
 
+TEST(Cli, ListWithoutKindPrintsOnlyNames) {
+  const CommandResult result = intercept_cli({"list"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  EXPECT_EQ(result.out.find('#'), std::string::npos) << result.out;
+  EXPECT_EQ(result.out.find(' '), std::string::npos) << result.out;
+  EXPECT_EQ(intercept_cli({"list", "planets"}).exit_code, 2);
+}
+
+TEST(Cli, AnExplicitHorizonBeyondTheDefaultLimitIsHonoured) {
+  const CommandResult result = intercept_cli(
+      {"predict", "--position", "0,0,500", "--until", "horizon:12", "--dt", "0.01", "--json"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const auto doc = nlohmann::json::parse(result.out);
+  EXPECT_NEAR(doc["final"]["t"].get<double>(), 12.0, 1e-9);
+  EXPECT_EQ(doc["stop"].get<std::string>(), "horizon");
+}
+
 TEST(Cli, PredictJsonMatchesTheLibrary) {
-  const CommandResult result = intercept_cli({"predict", "--position", "0,0,2", "--velocity",
-                                              "4,0,3", "--json"});
+  const CommandResult result =
+      intercept_cli({"predict", "--position", "0,0,2", "--velocity", "4,0,3", "--json"});
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const auto doc = nlohmann::json::parse(result.out);
   ASSERT_TRUE(doc.contains("final"));
@@ -81,8 +98,8 @@ TEST(Cli, PredictPathAndStopRules) {
   EXPECT_NEAR(doc["path"].back()[0].get<double>(), 0.2, 1e-12);
   EXPECT_EQ(doc["steps"].get<int>(), 20);
 
-  const CommandResult plane = intercept_cli(
-      {"predict", "--velocity", "5,0,3", "--until", "plane:1,0,0,2", "--json"});
+  const CommandResult plane =
+      intercept_cli({"predict", "--velocity", "5,0,3", "--until", "plane:1,0,0,2", "--json"});
   ASSERT_EQ(plane.exit_code, 0) << plane.err;
   EXPECT_NEAR(nlohmann::json::parse(plane.out)["final"]["p"][0].get<double>(), 2.0, 1e-9);
 
@@ -137,25 +154,21 @@ TEST_P(PredictBadInput, ExitsTwoWithOneErrorLineNamingTheFlag) {
 
 INSTANTIATE_TEST_SUITE_P(
     Flags, PredictBadInput,
-    ::testing::Values(BadFlag{{"--position", "1,2"}, "--position"},
-                      BadFlag{{"--position", "1,2,3,4"}, "--position"},
-                      BadFlag{{"--position", "a,b,c"}, "--position"},
-                      BadFlag{{"--velocity", "nan,0,0"}, "--velocity"},
-                      BadFlag{{"--velocity", "inf,0,0"}, "--velocity"},
-                      BadFlag{{"--velocity", "1,,2"}, "--velocity"},
-                      BadFlag{{"--spin", "1;2;3"}, "--spin"},
-                      BadFlag{{"--dt", "-0.001"}, "--dt"},
-                      BadFlag{{"--dt", "0"}, "--dt"},
-                      BadFlag{{"--mass", "0"}, "--mass"},
-                      BadFlag{{"--mass", "-1"}, "--mass"},
-                      BadFlag{{"--diameter", "0"}, "--diameter"},
-                      BadFlag{{"--integrator", "verlet"}, "--integrator"},
-                      BadFlag{{"--drag", "stokes"}, "--drag"},
-                      BadFlag{{"--drag", "cd=x"}, "--drag"},
-                      BadFlag{{"--until", "wall"}, "--until"},
-                      BadFlag{{"--until", "plane:0,0,0,1"}, "normal"},
-                      BadFlag{{"--until", "horizon:-1"}, "--until horizon"},
-                      BadFlag{{"--dt", "abc"}, "--dt"}),
+    ::testing::Values(
+        BadFlag{{"--position", "1,2"}, "--position"},
+        BadFlag{{"--position", "1,2,3,4"}, "--position"},
+        BadFlag{{"--position", "a,b,c"}, "--position"},
+        BadFlag{{"--velocity", "nan,0,0"}, "--velocity"},
+        BadFlag{{"--velocity", "inf,0,0"}, "--velocity"},
+        BadFlag{{"--velocity", "1,,2"}, "--velocity"}, BadFlag{{"--spin", "1;2;3"}, "--spin"},
+        BadFlag{{"--dt", "-0.001"}, "--dt"}, BadFlag{{"--dt", "0"}, "--dt"},
+        BadFlag{{"--mass", "0"}, "--mass"}, BadFlag{{"--mass", "-1"}, "--mass"},
+        BadFlag{{"--diameter", "0"}, "--diameter"},
+        BadFlag{{"--integrator", "verlet"}, "--integrator"},
+        BadFlag{{"--drag", "stokes"}, "--drag"}, BadFlag{{"--drag", "cd=x"}, "--drag"},
+        BadFlag{{"--until", "wall"}, "--until"}, BadFlag{{"--until", "plane:0,0,0,1"}, "--until"},
+        BadFlag{{"--dt", "1e-9"}, "--dt"}, BadFlag{{"--diameter", "1e200"}, "--diameter"},
+        BadFlag{{"--until", "horizon:-1"}, "--until horizon"}, BadFlag{{"--dt", "abc"}, "--dt"}),
     [](const auto& test_info) { return "case" + std::to_string(test_info.index); });
 
 TEST(Cli, AbsurdSpeedIsReportedNotPrintedAsGarbage) {

@@ -3,6 +3,7 @@
 #include <intercept/estimation/estimator_registry.hpp>
 #include <intercept/prediction/predictor.hpp>
 
+#include <cmath>
 #include <cstdio>
 
 int main() {
@@ -15,5 +16,6 @@ int main() {
   std::printf("landing at t = %.4f s, p = (%.4f, %.4f, %.4f) m; %zu estimators available\n",
               end.t_s, end.p_world.x(), end.p_world.y(), end.p_world.z(),
               intercept::estimation::estimator_names().size());
-  return end.p_world.x() > 1.0 && end.p_world.x() < 5.0 ? 0 : 1;
+  // The exit code is the test: a landing between 1 and 5 m downrange, on the ground.
+  return end.p_world.x() > 1.0 && end.p_world.x() < 5.0 && std::abs(end.p_world.z()) < 1e-9 ? 0 : 1;
 }

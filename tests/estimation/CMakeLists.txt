@@ -9,4 +9,5 @@ intercept_add_test_suite(intercept_estimation_tests SOURCES
   test_track_io.cpp
   test_segmentation.cpp
   test_recorded_tracks.cpp
-  test_evaluation.cpp)
+  test_evaluation.cpp
+  LIBS intercept_test_tracks)

@@ -35,6 +35,21 @@ TEST(MorrisonCd, EqualsThePapersEquation2) {
   }
 }
 
+TEST(FlightModel, JacobianAtRestIsStokesDrag) {
+  // As |v| -> 0 Morrison's drag becomes Stokes drag a = -(rho A / 2m)(24 nu / D) v.
+  using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3, 1>>;
+  const FlightModel model;
+  Eigen::Matrix<Dual, 3, 1> v;
+  for (int i = 0; i < 3; ++i) v[i] = Dual(0.0, 3, i);
+  const Eigen::Matrix<Dual, 3, 1> a = model.acceleration(v);
+  const double stokes = model.drag_area_factor() * 24.0 * 1.48e-5 / 0.04;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(a[i].derivatives()[i], -stokes, 1e-12 * stokes);
+  }
+  const double h = 1e-9;  // finite difference at rest agrees
+  EXPECT_NEAR(model.acceleration(Eigen::Vector3d(h, 0, 0)).x() / h, -stokes, 1e-3 * stokes);
+}
+
 TEST(FlightModel, TabulatedMorrisonDragMatchesEquation2) {
   // The double path reads a table between 1 and 64 m/s; the templated path does not.
   using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, 1, 1>>;

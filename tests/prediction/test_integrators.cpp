@@ -78,7 +78,8 @@ TEST(Drag, FallingBallReachesTheTerminalSpeed) {
 }
 
 TEST(Drag, MechanicalEnergyNeverIncreases) {
-  for (const IntegratorKind kind : {IntegratorKind::kRk4, IntegratorKind::kRk45}) {
+  for (const IntegratorKind kind :
+       {IntegratorKind::kPaperEuler, IntegratorKind::kRk4, IntegratorKind::kRk45}) {
     const PredictedPath path =
         run(FlightModel(), kind, 1e-3, 2.0, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(10, 3, 8));
     double previous = std::numeric_limits<double>::infinity();
@@ -116,6 +117,22 @@ TEST(Convergence, Rk4IsFourthOrder) {
   EXPECT_NEAR(fine / finer, 16.0, 2.0) << fine << " " << finer;
 }
 
+TEST(Convergence, Rk45RejectsAndShrinksATooLongFirstStep) {
+  PredictorOptions options;
+  options.integrator = IntegratorKind::kRk45;
+  options.dt_s = 0.05;  // the largest step, far too long for 1e-12
+  options.rk45_tolerance = 1e-12;
+  options.stop = StopRule::horizon(1.0);
+  BallState state;
+  state.p_world = Eigen::Vector3d(0, 0, 1);
+  state.v_world = Eigen::Vector3d(15, 4, 10);
+  const PredictedPath path = Predictor(FlightModel(), options).predict(state);
+  EXPECT_GT(path.rejected_steps, 0);
+  const PathPoint reference =
+      run(FlightModel(), IntegratorKind::kRk4, 1e-5, 1.0, state.p_world, state.v_world).final();
+  EXPECT_VEC_NEAR(path.final().p_world, reference.p_world, 1e-9);
+}
+
 TEST(Convergence, PaperEulerIsFirstOrderWithDrag) {
   const auto final_z = [](double dt) {
     return run(FlightModel(), IntegratorKind::kPaperEuler, dt, 1.0, Eigen::Vector3d(0, 0, 1),
@@ -143,11 +160,14 @@ TEST(Convergence, Rk45MeetsItsToleranceAgainstAFineRk4Reference) {
     state.p_world = p0;
     state.v_world = v0;
     const PredictedPath path = Predictor(FlightModel(), options).predict(state);
-    // Global error within ten times the per-step tolerance (relative to |x| + 1).
-    const double scale = 1.0 + std::max(reference.p_world.norm(), reference.v_world.norm());
-    EXPECT_LT((path.final().p_world - reference.p_world).norm(), 10 * tolerance * scale)
-        << "tolerance " << tolerance << ", " << path.steps << " steps";
-    EXPECT_LT((path.final().v_world - reference.v_world).norm(), 10 * tolerance * scale);
+    // Global error of each component within the per-step tolerance tol (1 + |x_i|).
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(std::abs(path.final().p_world[i] - reference.p_world[i]),
+                tolerance * (1.0 + std::abs(reference.p_world[i])))
+          << "tolerance " << tolerance << ", axis " << i << ", " << path.steps << " steps";
+      EXPECT_LT(std::abs(path.final().v_world[i] - reference.v_world[i]),
+                tolerance * (1.0 + std::abs(reference.v_world[i])));
+    }
     // Adaptive: looser tolerance, fewer steps than the fixed 1 ms default.
     if (tolerance == 1e-6) {
       EXPECT_LT(path.steps, 100);

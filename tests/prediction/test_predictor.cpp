@@ -76,6 +76,87 @@ TEST(Predictor, GroundIsCrossedDownwardsOnly) {
   EXPECT_LT(path.final().v_world.z(), 0.0);
 }
 
+TEST(Predictor, ABallOnOrBelowTheGroundAndNotRisingHasLanded) {
+  const Predictor predictor = make(IntegratorKind::kRk4, 1e-3, StopRule::ground());
+  for (const double z : {0.0, -0.1}) {
+    BallState state;
+    state.p_world = Eigen::Vector3d(1, 2, z);
+    state.v_world = Eigen::Vector3d(1, 0, -1);
+    const PredictedPath path = predictor.predict(state);
+    EXPECT_EQ(path.stop_reason, StopReason::kCrossing) << "z = " << z;
+    EXPECT_EQ(path.steps, 0);
+    EXPECT_DOUBLE_EQ(path.final().t_s, 0.0);
+  }
+  // Rising from below: it comes up through the ground, then lands.
+  BallState state;
+  state.p_world = Eigen::Vector3d(0, 0, -0.1);
+  state.v_world = Eigen::Vector3d(1, 0, 4);
+  const PredictedPath path = predictor.predict(state);
+  EXPECT_EQ(path.stop_reason, StopReason::kCrossing);
+  EXPECT_GT(path.final().t_s, 0.7);
+  EXPECT_NEAR(path.final().p_world.z(), 0.0, 1e-9);
+}
+
+TEST(Predictor, APlaneTouchedAndLeftWithinOneLongStepIsStillCrossed) {
+  // GIVEN a plane just 1 mm (then 0.1 mm) below the apex and long rk45 steps
+  BallState state;
+  state.p_world = Eigen::Vector3d(0, 0, 0.5);
+  state.v_world = Eigen::Vector3d(3, 0, 1.4);
+  double top = 0.0;
+  for (const auto& q :
+       make(IntegratorKind::kRk4, 1e-5, StopRule::horizon(0.3)).predict(state).points) {
+    top = std::max(top, q.p_world.z());
+  }
+  for (const double below : {1e-3, 1e-4}) {
+    // The ground rule (ball starts below it: armed once above, crossed on the way
+    // down) and a plane facing down (ball starts on its positive side, touches it).
+    for (const StopRule& rule :
+         {StopRule::ground(top - below), StopRule::plane({0, 0, -1}, -(top - below))}) {
+      const PathPoint reference = make(IntegratorKind::kRk4, 1e-5, rule).predict(state).final();
+      for (const double dt : {1e-3, 1e-2}) {
+        // WHEN rk45 takes steps longer than the excursion across the plane
+        const PredictedPath path = make(IntegratorKind::kRk45, dt, rule).predict(state);
+        // THEN the first crossing is found, not a plane crossing far later (or none)
+        ASSERT_EQ(path.stop_reason, StopReason::kCrossing) << below << " " << dt;
+        EXPECT_NEAR(path.final().t_s, reference.t_s, 1e-6) << below << " " << dt;
+        EXPECT_VEC_NEAR(path.final().p_world, reference.p_world, 1e-6);
+      }
+    }
+  }
+}
+
+TEST(Predictor, EpochSizedStartTimesKeepTheStepGrid) {
+  BallState state = throw_state();
+  const Predictor predictor = make(IntegratorKind::kRk4, 1e-3, StopRule::horizon(1.0));
+  const PredictedPath at_zero = predictor.predict(state);
+  state.t_s = 1.7e9;  // a UNIX time stamp
+  const PredictedPath at_epoch = predictor.predict(state);
+  EXPECT_EQ(at_epoch.steps, 1000);
+  EXPECT_EQ(at_zero.steps, 1000);
+  EXPECT_VEC_NEAR(at_epoch.final().p_world, at_zero.final().p_world, 1e-12);
+  EXPECT_NEAR(at_epoch.final().t_s - 1.7e9, 1.0, 1e-6);
+}
+
+TEST(Predictor, AKnownDragParameterMayComeWithoutItsVariance) {
+  BallState state = throw_state();
+  state.drag_k = 0.15;
+  state.covariance = Eigen::MatrixXd::Identity(6, 6) * 1e-4;  // p, v only: k taken as exact
+  PredictedPath path;
+  EXPECT_EQ(Predictor().predict(state, path), PredictStatus::kOk);
+  state.covariance = Eigen::MatrixXd::Identity(9, 9) * 1e-4;  // p, v, w
+  EXPECT_EQ(Predictor().predict(state, path), PredictStatus::kOk);
+  EXPECT_EQ(path.final_covariance.rows(), 9);
+}
+
+TEST(Predictor, HorizonLongerThanTheMaximumIsCutAndSaysSo) {
+  PredictorOptions options;
+  options.stop = StopRule::horizon(20.0);
+  options.max_horizon_s = 3.0;
+  const PredictedPath path = Predictor(FlightModel(), options).predict(throw_state());
+  EXPECT_EQ(path.stop_reason, StopReason::kMaxHorizon);
+  EXPECT_NEAR(path.final().t_s, 3.25, 1e-12);
+}
+
 TEST(Predictor, HorizonEndsExactlyAtTheHorizon) {
   const PredictedPath path =
       make(IntegratorKind::kRk4, 3e-3, StopRule::horizon(0.5)).predict(throw_state());
@@ -206,6 +287,8 @@ TEST(BadInput, NonFiniteStatesAndBadCovariancesAreRefusedWithAStatus) {
   EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
   state.covariance = Eigen::MatrixXd::Identity(7, 7);  // 7 needs drag_k
   EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
+  state.covariance = Eigen::MatrixXd::Identity(8, 8);  // no such layout
+  EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
   state.covariance = Eigen::MatrixXd::Identity(6, 6);
   state.covariance(2, 2) = std::nan("");
   EXPECT_EQ(predictor.predict(state, path), PredictStatus::kBadCovariance);
@@ -250,6 +333,16 @@ TEST(BadInput, InvalidOptionsThrowAtConstructionNamingTheField) {
   options = {};
   options.rk45_tolerance = 0.0;
   EXPECT_NE(message(options).find("tolerance"), std::string::npos);
+  options = {};
+  options.dt_s = 1e-7;  // 1e8 stored steps over the 10 s limit
+  EXPECT_NE(message(options).find("steps"), std::string::npos);
+  // Finite but absurd ball parameters whose coefficients overflow throw at construction.
+  FlightModel::Options huge;
+  huge.ball.diameter_m = 1e200;
+  EXPECT_THROW(FlightModel{huge}, Error);
+  FlightModel::Options tiny;
+  tiny.ball.mass_kg = 1e-320;
+  EXPECT_THROW(FlightModel{tiny}, Error);
 }
 
 }  // namespace

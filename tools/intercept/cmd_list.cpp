@@ -27,7 +27,9 @@ std::vector<std::pair<std::string, std::vector<std::string>>> catalogue() {
 Command add_list_command(CLI::App& root) {
   auto args = std::make_shared<ListArgs>();
   CLI::App* app = root.add_subcommand(
-      "list", "List the names other commands accept: estimators, integrators, drag-models");
+      "list",
+      "List the names other commands accept, one per line: without KIND the estimators "
+      "(planners and scenarios will follow); KIND = estimators, integrators or drag-models");
   app->add_option("kind", args->kind, "Only this kind, one name per line");
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() {
@@ -41,14 +43,21 @@ Command add_list_command(CLI::App& root) {
               std::cout << out.dump(2) << "\n";
               return 0;
             }
+            // Without a kind: the estimators, planners and scenarios (ARCHITECTURE.md),
+            // one name per line; other kinds only when asked for by name.
             bool found = false;
             for (const auto& [kind, names] : entries) {
-              if (!args->kind.empty() && args->kind != kind) continue;
+              const bool listed = args->kind.empty() ? kind == "estimators" || kind == "planners" ||
+                                                           kind == "scenarios"
+                                                     : args->kind == kind;
+              if (!listed) continue;
               found = true;
-              if (args->kind.empty()) std::cout << "# " << kind << "\n";
               for (const auto& name : names) std::cout << name << "\n";
             }
-            if (!found) throw Error("list: unknown kind '" + args->kind + "'");
+            if (!found && !args->kind.empty()) {
+              throw Error("list: unknown kind '" + args->kind +
+                          "' (expected estimators, integrators or drag-models)");
+            }
             return 0;
           }};
 }

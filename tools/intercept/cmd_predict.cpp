@@ -26,6 +26,7 @@ struct PredictArgs {
   double magnus = 1.0;
   double tolerance = 1e-9;
   double max_horizon = 10.0;
+  bool max_horizon_given = false;
   bool path = false;
   bool json = false;
 };
@@ -80,9 +81,23 @@ prediction::Predictor make_predictor(const PredictArgs& a) {
   options.max_horizon_s = a.max_horizon;
   options.stop = parse_until(a.until);
   try {
+    options.stop.validate();
+  } catch (const Error& e) {
+    throw Error(std::string("--until: ") + e.what());
+  }
+  // An explicit horizon longer than the default limit is what the user asked for.
+  if (options.stop.kind == prediction::StopRule::Kind::kHorizon && !a.max_horizon_given) {
+    options.max_horizon_s = std::max(options.max_horizon_s, options.stop.horizon_s);
+  }
+  try {
+    options.validate();
+  } catch (const Error& e) {
+    throw Error(std::string("--dt/--max-horizon: ") + e.what());
+  }
+  try {
     return prediction::Predictor(prediction::FlightModel(model), options);
   } catch (const Error& e) {
-    throw Error(std::string("predict: ") + e.what());
+    throw Error(std::string("--mass/--diameter/--air-density/--viscosity: ") + e.what());
   }
 }
 
@@ -118,65 +133,66 @@ Command add_predict_command(CLI::App& root) {
   app->add_option("--magnus", args->magnus, "Magnus coefficient C_M (c_M = C_M rho A r / 2m)")
       ->capture_default_str();
   app->add_option("--tolerance", args->tolerance, "rk45 error tolerance")->capture_default_str();
-  app->add_option("--max-horizon", args->max_horizon, "Longest prediction [s]")
-      ->capture_default_str();
+  app->add_option("--max-horizon", args->max_horizon,
+                  "Longest prediction [s] (default: 10, or the --until horizon)")
+      ->capture_default_str()
+      ->each([args](const std::string&) { args->max_horizon_given = true; });
   app->add_flag("--path", args->path, "Include the whole path");
   app->add_flag("--json", args->json, "One JSON document on stdout");
 
-  return {app, [args]() {
-            const Eigen::Vector3d p = parse_vector3(args->position, "--position");
-            const Eigen::Vector3d v = parse_vector3(args->velocity, "--velocity");
-            const Eigen::Vector3d w = parse_vector3(args->spin, "--spin");
-            const prediction::Predictor predictor = make_predictor(*args);
-            prediction::BallState state;
-            state.p_world = p;
-            state.v_world = v;
-            state.spin_world = w;
-            prediction::PredictedPath path;
-            const prediction::PredictStatus status = predictor.predict(state, path);
-            if (status != prediction::PredictStatus::kOk) {
-              throw Error(std::string("predict: the integration failed (") +
-                          prediction::to_string(status) +
-                          "); a smaller --dt or a physical state may help");
+  return {
+      app, [args]() {
+        const Eigen::Vector3d p = parse_vector3(args->position, "--position");
+        const Eigen::Vector3d v = parse_vector3(args->velocity, "--velocity");
+        const Eigen::Vector3d w = parse_vector3(args->spin, "--spin");
+        const prediction::Predictor predictor = make_predictor(*args);
+        prediction::BallState state;
+        state.p_world = p;
+        state.v_world = v;
+        state.spin_world = w;
+        prediction::PredictedPath path;
+        const prediction::PredictStatus status = predictor.predict(state, path);
+        if (status != prediction::PredictStatus::kOk) {
+          throw Error(std::string("predict: the integration failed (") +
+                      prediction::to_string(status) +
+                      "); a smaller --dt or a physical state may help");
+        }
+        const prediction::PathPoint& end = path.final();
+        if (args->json) {
+          nlohmann::json out;
+          out["final"] = {{"t", end.t_s}, {"p", to_json(end.p_world)}, {"v", to_json(end.v_world)}};
+          out["steps"] = path.steps;
+          out["stop"] = prediction::to_string(path.stop_reason);
+          if (args->path) {
+            nlohmann::json points = nlohmann::json::array();
+            for (const auto& q : path.points) {
+              points.push_back({q.t_s, q.p_world.x(), q.p_world.y(), q.p_world.z()});
             }
-            const prediction::PathPoint& end = path.final();
-            if (args->json) {
-              nlohmann::json out;
-              out["final"] = {{"t", end.t_s}, {"p", to_json(end.p_world)},
-                              {"v", to_json(end.v_world)}};
-              out["steps"] = path.steps;
-              out["stop"] = prediction::to_string(path.stop_reason);
-              if (args->path) {
-                nlohmann::json points = nlohmann::json::array();
-                for (const auto& q : path.points) {
-                  points.push_back({q.t_s, q.p_world.x(), q.p_world.y(), q.p_world.z()});
-                }
-                out["path"] = points;
-              }
-              std::cout << out.dump(args->path ? -1 : 2) << "\n";
-              return 0;
-            }
-            std::cout << std::setprecision(6) << std::fixed;
-            if (args->path) {
-              std::cout << "t,x,y,z\n";
-              for (const auto& q : path.points) {
-                std::cout << q.t_s << "," << q.p_world.x() << "," << q.p_world.y() << ","
-                          << q.p_world.z() << "\n";
-              }
-            }
-            const char* what =
-                path.stop_reason == prediction::StopReason::kCrossing
-                    ? (predictor.options().stop.kind == prediction::StopRule::Kind::kGround
-                           ? "landing"
-                           : "plane crossing")
-                    : "end of horizon";
-            std::cout << what << ": t = " << end.t_s << " s, p = (" << end.p_world.x() << ", "
-                      << end.p_world.y() << ", " << end.p_world.z() << ") m, v = ("
-                      << end.v_world.x() << ", " << end.v_world.y() << ", " << end.v_world.z()
-                      << ") m/s, " << path.steps << " steps ("
-                      << prediction::to_string(predictor.options().integrator) << ")\n";
-            return 0;
-          }};
+            out["path"] = points;
+          }
+          std::cout << out.dump(args->path ? -1 : 2) << "\n";
+          return 0;
+        }
+        std::cout << std::setprecision(6) << std::fixed;
+        if (args->path) {
+          std::cout << "t,x,y,z\n";
+          for (const auto& q : path.points) {
+            std::cout << q.t_s << "," << q.p_world.x() << "," << q.p_world.y() << ","
+                      << q.p_world.z() << "\n";
+          }
+        }
+        const char* what =
+            path.stop_reason == prediction::StopReason::kCrossing
+                ? (predictor.options().stop.kind == prediction::StopRule::Kind::kGround
+                       ? "landing"
+                       : "plane crossing")
+                : "end of horizon";
+        std::cout << what << ": t = " << end.t_s << " s, p = (" << end.p_world.x() << ", "
+                  << end.p_world.y() << ", " << end.p_world.z() << ") m, v = (" << end.v_world.x()
+                  << ", " << end.v_world.y() << ", " << end.v_world.z() << ") m/s, " << path.steps
+                  << " steps (" << prediction::to_string(predictor.options().integrator) << ")\n";
+        return 0;
+      }};
 }
 
 }  // namespace intercept::cli

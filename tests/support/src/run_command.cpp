@@ -7,6 +7,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 namespace intercept::testing {
 namespace {
@@ -39,7 +40,8 @@ std::string make_temp_dir(const std::string& prefix) {
                       (prefix + "-" + std::to_string(device()) + std::to_string(attempt));
     if (std::filesystem::create_directory(path)) return path.string();
   }
-  return std::filesystem::temp_directory_path().string();
+  // Never fall back to the temp dir itself: callers remove what they get.
+  throw std::runtime_error("make_temp_dir: could not create a directory for " + prefix);
 }
 
 CommandResult run_command(const std::string& program, const std::vector<std::string>& args) {

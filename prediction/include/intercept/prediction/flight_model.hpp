@@ -107,7 +107,9 @@ template <typename T>
 T FlightModel::drag_times_speed(const T& speed_squared) const {
   using std::sqrt;
   if (!(speed_squared > T(0))) {
-    return T(0);  // also keeps Jets finite: d|v|/dv is undefined at v = 0
+    // The limit as |v| -> 0 (Stokes drag for Morrison, 0 otherwise), without the
+    // sqrt, whose derivative is undefined at 0: keeps Jets finite and da/dv right.
+    return T(options_.drag.kind == DragModel::Kind::kMorrison ? stokes_factor_ : 0.0);
   }
   const T speed = sqrt(speed_squared);
   if (options_.drag.kind == DragModel::Kind::kMorrison) {

@@ -11,11 +11,14 @@
 // differentiation of the integrator), no process noise.
 //
 // Stop rules: a horizon (t_end = t0 + horizon), the ground (z = h, crossed
-// downwards) or an arbitrary plane n . p = d (crossed from the side the ball
-// starts on). A crossing is located exactly: the root of the quintic Hermite
-// interpolant of the step (positions, velocities and accelerations at both
-// ends), not the end of the last step. A prediction that does not reach its
-// plane stops at max_horizon_s with StopReason::kMaxHorizon.
+// downwards; a ball starting on or below it and not rising has landed at t0)
+// or an arbitrary plane n . p = d (crossed from the side the ball starts on;
+// a ball starting on the plane must leave it first). A path that dips through
+// the plane and back within one step (long rk45 steps) is caught by testing
+// the extremum of the step's interpolant. A crossing is located exactly: the root of the quintic
+// Hermite interpolant of the step (positions, velocities and accelerations at both ends), not the
+// end of the last step. A prediction that does not reach its plane stops at max_horizon_s with
+// StopReason::kMaxHorizon.
 
 #include <Eigen/Core>
 
@@ -49,8 +52,10 @@ struct PredictorOptions {
   double rk45_tolerance = 1e-9;
   /// rk45: largest step [s].
   double rk45_max_dt_s = 0.05;
-  /// A prediction never runs longer than this [s].
+  /// A prediction never runs longer than this [s] (a longer horizon is cut, kMaxHorizon).
   double max_horizon_s = 10.0;
+  /// Most fixed steps one prediction may take (every step is stored in the path).
+  static constexpr double kMaxSteps = 2e6;
   StopRule stop = StopRule::ground(0.0);
   /// Throws intercept::Error naming the first invalid field.
   void validate() const;
@@ -92,10 +97,13 @@ struct PredictedPath {
   StopReason stop_reason = StopReason::kHorizon;
   /// Number of integration steps taken (accepted steps for rk45).
   int steps = 0;
+  /// rk45: steps rejected by the error control and retried smaller.
+  int rejected_steps = 0;
 
   const PathPoint& final() const { return points.back(); }
   /// Position and velocity at time t [s], interpolated (cubic Hermite) between
-  /// path points; clamped to the path's time span.
+  /// path points; clamped to the path's time span (NaN gives the first point).
+  /// Its error grows with the step: ~1e-11 m at 1 ms, ~3e-7 m on 50 ms rk45 steps.
   PathPoint at(double t_s) const;
   void clear();
 };
