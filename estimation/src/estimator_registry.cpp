@@ -13,14 +13,14 @@ using Factory = std::unique_ptr<Estimator> (*)(const EstimatorConfig&);
 // Name -> factory, in the order comparisons show them. Add new estimators here.
 const std::vector<std::pair<std::string, Factory>>& registry() {
   static const std::vector<std::pair<std::string, Factory>> entries = {
-      // {"paper-queue", &detail::make_paper_queue},
-      // {"ekf-ballistic", &detail::make_ekf_ballistic},
-      // {"ekf-drag", &detail::make_ekf_drag},
-      // {"ekf-drag-k", &detail::make_ekf_drag_k},
-      // {"ukf-drag", &detail::make_ukf_drag},
-      // {"ceres-drag", &detail::make_ceres_drag},
-      // {"ceres-drag-magnus", &detail::make_ceres_drag_magnus},
-      // {"smoother", &detail::make_smoother},
+      {"paper-queue", &detail::make_paper_queue},
+      {"ekf-ballistic", &detail::make_ekf_ballistic},
+      {"ekf-drag", &detail::make_ekf_drag},
+      {"ekf-drag-k", &detail::make_ekf_drag_k},
+      {"ukf-drag", &detail::make_ukf_drag},
+      {"ceres-drag", &detail::make_ceres_drag},
+      {"ceres-drag-magnus", &detail::make_ceres_drag_magnus},
+      {"smoother", &detail::make_smoother},
   };
   return entries;
 }

@@ -1,1 +1,150 @@
-// (to be written)
+// paper-queue: the seed paper's Step 1, the baseline every comparison shows.
+//
+// A queue of the latest N detections (PaperQueueOptions::queue_size, the
+// paper's N = 5). The velocity is the least-squares slope of position against
+// time per axis over the queue (paper Eq. 1):
+//
+//   i_dot = (n sum(t i) - sum(i) sum(t)) / (n sum(t^2) - (sum t)^2),  i in {x, y, z}
+//
+// evaluated in the centred form sum((t - t_mean)(i - i_mean)) / sum((t - t_mean)^2),
+// which is the same quantity in exact arithmetic but does not cancel
+// catastrophically for absolute time stamps. The estimate's position is the
+// latest raw detection (the paper predicts from it); there is no covariance
+// and no drag parameter, so the predictor applies its own model's drag
+// (Morrison by default: "drag as in the paper").
+//
+// Choice: the paper only predicts once its queue is full; we give an estimate
+// as soon as the regression is defined (2 samples) and keep growing the queue
+// to N. The first sample of a track is kInitializing.
+//
+// No outlier gate (the paper has none). Non-finite and stale measurements are
+// rejected with their status; a gap longer than CommonOptions::gap_reset_s
+// empties the queue and starts it again from the new sample (kReset).
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <vector>
+
+#include "estimator_factories.hpp"
+#include "recursive_estimator_support.hpp"
+
+namespace intercept::estimation {
+namespace {
+
+class PaperQueueEstimator final : public Estimator {
+ public:
+  explicit PaperQueueEstimator(const EstimatorConfig& config)
+      : gap_reset_s_(config.common.gap_reset_s),
+        capacity_(config.paper_queue.queue_size),
+        times_(static_cast<std::size_t>(capacity_)),
+        positions_(static_cast<std::size_t>(capacity_)) {}
+
+  UpdateResult update(const Measurement& measurement) override {
+    UpdateResult result;
+    switch (clock_.admit(measurement, gap_reset_s_)) {
+      case detail::Admission::kNotFinite:
+        result.status = UpdateStatus::kNotFinite;
+        return result;
+      case detail::Admission::kStale:
+        result.status = UpdateStatus::kStale;
+        return result;
+      case detail::Admission::kGapRestart:
+        clear_queue();
+        push(measurement);
+        result.status = UpdateStatus::kReset;
+        return result;
+      case detail::Admission::kFirst:
+        clear_queue();
+        push(measurement);
+        result.status = UpdateStatus::kInitializing;
+        return result;
+      case detail::Admission::kContinue:
+        push(measurement);
+        result.status = UpdateStatus::kAccepted;
+        return result;
+    }
+    return result;
+  }
+
+  std::optional<Estimate> estimate() const override {
+    if (count_ < 2) return std::nullopt;
+    Estimate estimate;
+    estimate.t_s = times_[newest_index()];
+    estimate.p_world = positions_[newest_index()];
+    estimate.v_world = velocity_;
+    return estimate;
+  }
+
+  void reset() override {
+    clock_.clear();
+    clear_queue();
+  }
+
+  std::string name() const override { return "paper-queue"; }
+
+ private:
+  std::size_t newest_index() const {
+    return static_cast<std::size_t>((head_ + capacity_ - 1) % capacity_);
+  }
+
+  void clear_queue() {
+    head_ = 0;
+    count_ = 0;
+    velocity_.setZero();
+  }
+
+  // Appends to the ring (dropping the oldest when full) and refits Eq. 1.
+  void push(const Measurement& measurement) {
+    clock_.accept(measurement.t_s);
+    times_[static_cast<std::size_t>(head_)] = measurement.t_s;
+    positions_[static_cast<std::size_t>(head_)] = measurement.p_world;
+    head_ = (head_ + 1) % capacity_;
+    if (count_ < capacity_) ++count_;
+    if (count_ >= 2) velocity_ = least_squares_slope();
+  }
+
+  // Paper Eq. 1 per axis, centred; times relative to the newest sample.
+  Eigen::Vector3d least_squares_slope() const {
+    const double t_ref = times_[newest_index()];
+    double tau_mean = 0.0;
+    Eigen::Vector3d p_mean = Eigen::Vector3d::Zero();
+    for (int i = 0; i < count_; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      tau_mean += times_[j] - t_ref;
+      p_mean += positions_[j];
+    }
+    tau_mean /= count_;
+    p_mean /= count_;
+    double s_tt = 0.0;
+    Eigen::Vector3d s_tp = Eigen::Vector3d::Zero();
+    for (int i = 0; i < count_; ++i) {
+      const auto j = static_cast<std::size_t>(i);
+      const double dtau = times_[j] - t_ref - tau_mean;
+      s_tt += dtau * dtau;
+      s_tp += dtau * (positions_[j] - p_mean);
+    }
+    return s_tp / s_tt;  // s_tt > 0: times are strictly increasing
+  }
+
+  double gap_reset_s_;
+  int capacity_;
+  // Ring buffer of the latest `capacity_` samples; the order inside does not
+  // matter to the regression. Sized once at construction.
+  std::vector<double> times_;
+  std::vector<Eigen::Vector3d> positions_;
+  int head_ = 0;   // next slot to write
+  int count_ = 0;  // samples held (<= capacity_)
+  Eigen::Vector3d velocity_ = Eigen::Vector3d::Zero();
+  detail::MeasurementClock clock_;
+};
+
+}  // namespace
+
+namespace detail {
+std::unique_ptr<Estimator> make_paper_queue(const EstimatorConfig& config) {
+  return std::make_unique<PaperQueueEstimator>(config);
+}
+}  // namespace detail
+
+}  // namespace intercept::estimation

@@ -1,1 +1,202 @@
-// (to be written)
+// ceres-drag and ceres-drag-magnus: sliding-window nonlinear least squares of
+// the state at the newest measurement time (trajectory_fitter.hpp does the fit).
+//
+// Per update:
+//   1. reject non-finite measurements / R not SPD (kNotFinite), times not after
+//      the last accepted one (kStale); a gap > gap_reset_s restarts (kReset);
+//   2. gate: the innovation of the new position against the previous solution
+//      propagated to its time, NIS = r^T S^-1 r with S = J P J^T + R (J the
+//      position rows of the propagation Jacobian, LDLT solve), against gate_chi2
+//      (kOutlier). After kMaxConsecutiveOutliers rejections in a row the next
+//      measurement is let through (the Huber loss bounds its pull), so a model
+//      mismatch cannot lock the estimator out;
+//   3. fit the window (window_s, max_frames) warm-started from the previous
+//      solution propagated to the new time (a polynomial guess the first time);
+//   4. a fit that does not converge, is not finite or has no covariance leaves
+//      everything as before (kNumericalFailure): the measurement is dropped.
+
+#include <Eigen/Cholesky>
+
+#include <cstddef>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "estimator_factories.hpp"
+#include "trajectory_fitter.hpp"
+
+namespace intercept::estimation {
+namespace {
+
+constexpr int kMaxConsecutiveOutliers = 5;
+constexpr std::size_t kBufferReserve = 1024;
+
+class WindowFitEstimator final : public Estimator {
+ public:
+  WindowFitEstimator(const EstimatorConfig& config, bool fit_spin)
+      : common_(config.common),
+        options_(config.window_fit),
+        fitter_(config.common.model, fit_spin),
+        fit_spin_(fit_spin) {
+    settings_.k_prior_mean = options_.k_prior_mean;
+    settings_.k_prior_sigma = options_.k_prior_sigma;
+    settings_.spin_prior_sigma = options_.spin_prior_sigma;
+    settings_.huber_scale_sigma = options_.huber_scale_sigma;
+    settings_.max_iterations = options_.max_iterations;
+    settings_.integration_dt_s = options_.integration_dt_s;
+    settings_.compute_covariance = true;
+    buffer_.reserve(kBufferReserve);
+  }
+
+  UpdateResult update(const Measurement& measurement) override {
+    UpdateResult result;
+    result.gate = common_.gate_chi2;
+    detail::WhitenedMeasurement m;
+    if (!detail::whiten(measurement, m)) {
+      result.status = UpdateStatus::kNotFinite;
+      return result;
+    }
+    if (has_last_ && !(m.t_s > last_t_)) {
+      result.status = UpdateStatus::kStale;
+      return result;
+    }
+    bool restarted = false;
+    if (has_last_ && m.t_s - last_t_ > common_.gap_reset_s) {
+      reset();
+      restarted = true;
+    }
+
+    detail::FlightState initial;
+    bool have_initial = false;
+    if (solution_) {
+      detail::PropagationJacobian J;
+      if (detail::propagate_with_jacobian(fitter_.model(), solution_->state, m.t_s,
+                                          options_.integration_dt_s, fit_spin_, initial, &J)) {
+        have_initial = true;
+        const Eigen::Matrix3d S =
+            J.topRows<3>() * solution_->covariance * J.topRows<3>().transpose() + measurement.R;
+        const Eigen::Vector3d innovation = m.p_world - initial.p_world;
+        const Eigen::LDLT<Eigen::Matrix3d> ldlt(0.5 * (S + S.transpose()));
+        if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+          result.innovation_nis = innovation.dot(ldlt.solve(innovation));
+        }
+        if (!(result.innovation_nis <= common_.gate_chi2) &&
+            consecutive_outliers_ < kMaxConsecutiveOutliers) {
+          ++consecutive_outliers_;
+          result.status = UpdateStatus::kOutlier;
+          return result;
+        }
+      }
+    }
+
+    const std::size_t begin_before = begin_;
+    buffer_.push_back(m);
+    const std::span<const detail::WhitenedMeasurement> window = current_window();
+    if (static_cast<int>(window.size()) < options_.min_measurements) {
+      accept(m.t_s);
+      result.status = restarted ? UpdateStatus::kReset : UpdateStatus::kInitializing;
+      return result;
+    }
+    if (!have_initial) {
+      initial = detail::polynomial_guess(window, m.t_s, options_.k_prior_mean);
+    }
+    fitter_.solve(window, initial, settings_, candidate_);
+    if (!candidate_.converged || candidate_.covariance.size() == 0) {
+      buffer_.pop_back();
+      begin_ = begin_before;
+      result.status = UpdateStatus::kNumericalFailure;
+      return result;
+    }
+    solution_ = candidate_;
+    accept(m.t_s);
+    compact();
+    result.status = restarted ? UpdateStatus::kReset : UpdateStatus::kAccepted;
+    return result;
+  }
+
+  std::optional<Estimate> estimate() const override {
+    if (!solution_) return std::nullopt;
+    Estimate estimate;
+    const detail::FlightState& s = solution_->state;
+    estimate.t_s = s.t_s;
+    estimate.p_world = s.p_world;
+    estimate.v_world = s.v_world;
+    estimate.covariance = solution_->covariance;
+    estimate.drag_k = s.k;
+    if (fit_spin_) estimate.spin_world = s.spin_world;
+    return estimate;
+  }
+
+  void reset() override {
+    buffer_.clear();
+    begin_ = 0;
+    solution_.reset();
+    has_last_ = false;
+    last_t_ = 0.0;
+    consecutive_outliers_ = 0;
+  }
+
+  std::string name() const override { return fit_spin_ ? "ceres-drag-magnus" : "ceres-drag"; }
+
+ private:
+  void accept(double t) {
+    has_last_ = true;
+    last_t_ = t;
+    consecutive_outliers_ = 0;
+  }
+
+  // Drops the measurements before the window now and then, so a sliding window
+  // does not grow the buffer without bound.
+  void compact() {
+    if (begin_ > kBufferReserve / 2) {
+      buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<std::ptrdiff_t>(begin_));
+      begin_ = 0;
+    }
+  }
+
+  // The measurements of the window ending at the newest one.
+  std::span<const detail::WhitenedMeasurement> current_window() {
+    const double t_new = buffer_.back().t_s;
+    std::size_t first = begin_;
+    if (options_.window_s > 0.0) {
+      while (first + 1 < buffer_.size() && buffer_[first].t_s < t_new - options_.window_s - 1e-9) {
+        ++first;
+      }
+    }
+    if (options_.max_frames > 0 &&
+        buffer_.size() - first > static_cast<std::size_t>(options_.max_frames)) {
+      first = buffer_.size() - static_cast<std::size_t>(options_.max_frames);
+    }
+    begin_ = first;
+    return std::span<const detail::WhitenedMeasurement>(buffer_).subspan(begin_);
+  }
+
+  CommonOptions common_;
+  WindowFitOptions options_;
+  detail::TrajectoryFitter fitter_;
+  detail::FitSettings settings_;
+  bool fit_spin_;
+  std::vector<detail::WhitenedMeasurement> buffer_;
+  std::size_t begin_ = 0;
+  std::optional<detail::FitSolution> solution_;
+  detail::FitSolution candidate_;
+  bool has_last_ = false;
+  double last_t_ = 0.0;
+  int consecutive_outliers_ = 0;
+};
+
+}  // namespace
+
+namespace detail {
+
+std::unique_ptr<Estimator> make_ceres_drag(const EstimatorConfig& config) {
+  return std::make_unique<WindowFitEstimator>(config, false);
+}
+
+std::unique_ptr<Estimator> make_ceres_drag_magnus(const EstimatorConfig& config) {
+  return std::make_unique<WindowFitEstimator>(config, true);
+}
+
+}  // namespace detail
+}  // namespace intercept::estimation

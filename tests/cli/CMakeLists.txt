@@ -1,5 +1,5 @@
 # Command-line contract tests: run build/bin/intercept and check exit codes and output.
-intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp
+intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp test_cli_tracks.cpp
   LIBS intercept_test_tracks)
 target_compile_definitions(intercept_cli_tests PRIVATE
   INTERCEPT_CLI="$<TARGET_FILE:intercept>")

@@ -1,1 +1,428 @@
-// (to be written)
+// ekf-ballistic, ekf-drag, ekf-drag-k through the public API (make_estimator),
+// driven by synthetic tracks from the prediction module.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/prediction/predictor.hpp"
+#include "intercept/testing/estimator_runs.hpp"
+#include "intercept/testing/matchers.hpp"
+#include "intercept/testing/statistics.hpp"
+#include "intercept/testing/synthetic_track.hpp"
+
+namespace intercept::estimation {
+namespace {
+
+// "ekf-drag" -> "ekf_drag" (test names allow no dashes).
+std::string readable_test_name(const ::testing::TestParamInfo<std::string>& param_info) {
+  std::string name = param_info.param;
+  for (char& c : name) {
+    if (c == '-') c = '_';
+  }
+  return name;
+}
+
+using testing::SyntheticTrackOptions;
+
+// The truth model each filter assumes: gravity only, Morrison drag, or a constant k.
+prediction::FlightModel::Options own_truth_model(const std::string& name) {
+  prediction::FlightModel::Options truth;  // Morrison, the estimators' default model
+  if (name == "ekf-ballistic") truth.drag = prediction::DragModel::direct_k(0.0);
+  if (name == "ekf-drag-k") truth.drag = prediction::DragModel::direct_k(0.15);
+  return truth;
+}
+
+// ---------------------------------------------------------------------------
+TEST(EkfDragK, RecoversDragParameterWithinFivePercentAfterPointThreeSeconds) {
+  // GIVEN the default synthetic tracks (200 Hz, 2 mm, true k = 0.15, no spin)
+  // for 20 seeds, and ekf-drag-k told the truth about its process noise: the
+  // synthetic truth has no random acceleration (accel_noise_psd = 0). With the
+  // default 0.5 m^2/s^3 the white noise absorbs most of the drag signal and k
+  // stays near its prior (measured: -14 % on average).
+  EstimatorConfig config;
+  config.kalman.accel_noise_psd = 0.0;
+  std::vector<double> relative_errors;
+  double squared_sum = 0.0;
+  for (std::uint32_t seed = 1; seed <= 20; ++seed) {
+    SyntheticTrackOptions options;
+    options.duration_s = 0.3;
+    options.seed = seed;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    // WHEN ekf-drag-k has seen 0.3 s of the track
+    const auto filter = make_estimator("ekf-drag-k", config);
+    for (const Measurement& m : track.measurements) filter->update(m);
+    const auto estimate = filter->estimate();
+    ASSERT_TRUE(estimate.has_value());
+    ASSERT_TRUE(estimate->drag_k.has_value());
+    ASSERT_NEAR(estimate->t_s, 0.3, 1e-9);
+    const double error = *estimate->drag_k - 0.15;
+    relative_errors.push_back(error / 0.15);
+    squared_sum += error * error;
+    // THEN each seed's k lies within 3 of the filter's own standard deviations
+    EXPECT_LT(std::abs(error), 3.0 * std::sqrt(estimate->covariance(6, 6))) << "seed " << seed;
+  }
+  // AND k is recovered within 5 %: RMS relative error over the seeds below 5 %,
+  // with a bias well below that. (Per seed 5 % is not attainable: 0.3 s of 2 mm
+  // data carry sigma_k / k = 3.3 %, the filter's own figure, so about one seed
+  // in eight lies beyond 5 % for any unbiased estimator.)
+  const double rms = std::sqrt(squared_sum / relative_errors.size()) / 0.15;
+  const double bias = testing::mean(relative_errors);
+  std::cout << "[ measured ] ekf-drag-k (k - 0.15) / 0.15 after 0.3 s over 20 seeds: RMS " << rms
+            << ", mean " << bias << ", largest |error| "
+            << std::abs(
+                   *std::max_element(relative_errors.begin(), relative_errors.end(),
+                                     [](double a, double b) { return std::abs(a) < std::abs(b); }))
+            << "\n";
+  EXPECT_LT(rms, 0.05);
+  EXPECT_LT(std::abs(bias), 0.02);
+}
+
+TEST(EkfDragK, DragParameterStaysNonNegativeOnADragFreeTruth) {
+  // GIVEN drag-free throws (k = 0: half of the unconstrained estimates would be < 0)
+  EstimatorConfig config;
+  config.kalman.accel_noise_psd = 0.0;
+  const prediction::Predictor predictor(prediction::FlightModel(), [] {
+    prediction::PredictorOptions o;
+    o.stop = prediction::StopRule::horizon(0.1);
+    return o;
+  }());
+  int at_zero = 0;
+  for (std::uint32_t seed = 1; seed <= 10; ++seed) {
+    SyntheticTrackOptions options;
+    options.truth.drag = prediction::DragModel::direct_k(0.0);
+    options.duration_s = 0.5;
+    options.seed = seed;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    // WHEN ekf-drag-k follows them
+    const auto filter = make_estimator("ekf-drag-k", config);
+    for (const Measurement& m : track.measurements) {
+      filter->update(m);
+      const auto estimate = filter->estimate();
+      if (!estimate) continue;
+      // THEN k never goes negative, and every estimate is one the predictor takes
+      ASSERT_GE(*estimate->drag_k, 0.0) << "seed " << seed << " t " << m.t_s;
+      prediction::PredictedPath path;
+      ASSERT_EQ(predictor.predict(estimate->to_ball_state(), path), prediction::PredictStatus::kOk);
+    }
+    const double k = *filter->estimate()->drag_k;
+    at_zero += k == 0.0 ? 1 : 0;
+    // AND it ends near the true 0
+    EXPECT_LT(k, 0.01) << "seed " << seed;
+  }
+  EXPECT_GT(at_zero, 0) << "the constraint was never active: the test proves nothing";
+}
+
+// ---------------------------------------------------------------------------
+// Consistency: average NEES over 200 Monte-Carlo runs of the filter's own
+// model and noise inside the two-sided 95 % chi-square band.
+class EkfConsistency : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EkfConsistency, AverageNeesInsideTheChiSquareBand) {
+  const std::string name = GetParam();
+  // GIVEN tracks whose truth is the filter's own model driven by the white
+  // acceleration noise it assumes, measured with the R it is given
+  const EstimatorConfig config;
+  SyntheticTrackOptions options;
+  options.truth = own_truth_model(name);
+  options.accel_noise_psd = config.kalman.accel_noise_psd;
+  options.duration_s = 0.4;
+  constexpr int kRuns = 200;
+  const std::vector<double> check_times = {0.1, 0.2, 0.4};
+  // WHEN the filter runs on 200 of them
+  const std::vector<double> average =
+      testing::average_pv_nees(name, config, options, kRuns, check_times);
+  ASSERT_EQ(average.size(), check_times.size());
+  // THEN the average [p, v] NEES lies in the 95 % band of chi2(6) averaged over 200 runs
+  const testing::ChiSquareBand band = testing::average_chi_square_band(6, kRuns);
+  for (std::size_t i = 0; i < check_times.size(); ++i) {
+    std::cout << "[ measured ] " << name << " average NEES at " << check_times[i]
+              << " s: " << average[i] << " (band " << band.lower << " .. " << band.upper << ")\n";
+    EXPECT_GT(average[i], band.lower) << "t = " << check_times[i];
+    EXPECT_LT(average[i], band.upper) << "t = " << check_times[i];
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(OwnModel, EkfConsistency,
+                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k"),
+                         readable_test_name);
+
+// ---------------------------------------------------------------------------
+// The linearisation: after a measurement with an enormous R (it carries no
+// information), the filter's state and covariance must be the prediction
+// x' = f(x), P' = F P F^T + Q with f the rk4 flight step and F its Jacobian.
+// Here f comes from the public Predictor (rk4, the filter's sub-step) and F
+// from central finite differences of it, over random and tiny states.
+class EkfLinearisation : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EkfLinearisation, PredictionMatchesFiniteDifferencesOfTheRk4Step) {
+  const std::string name = GetParam();
+  const EstimatorConfig config;
+  const double substep = config.kalman.max_substep_s;
+  const double q = config.kalman.accel_noise_psd;
+  prediction::FlightModel::Options model_options = config.common.model;
+  if (name == "ekf-ballistic") model_options.drag = prediction::DragModel::direct_k(0.0);
+  const prediction::FlightModel model(model_options);
+
+  std::mt19937 rng(2024);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::uniform_int_distribution<int> steps_of(1, 12);
+  for (int trial = 0; trial < 60; ++trial) {
+    // GIVEN a filter initialised (two points, tiny R) at a random state;
+    // every tenth trial nearly at rest (the Stokes end of the drag law)
+    Eigen::Vector3d v_wanted(uniform(rng), uniform(rng), uniform(rng));
+    v_wanted *= (trial % 10 == 0 ? 0.02 : 15.0) / std::max(v_wanted.norm(), 1e-3);
+    Measurement first, second;
+    first.t_s = 1.0;
+    second.t_s = 1.01;
+    second.p_world = Eigen::Vector3d(uniform(rng), uniform(rng), 2.0 + uniform(rng));
+    first.p_world = second.p_world - 0.01 * v_wanted;
+    first.R = second.R = Eigen::Matrix3d::Identity() * 1e-10;
+    const auto filter = make_estimator(name, config);
+    filter->update(first);
+    filter->update(second);
+    const auto prior = filter->estimate();
+    ASSERT_TRUE(prior.has_value());
+    const int n = static_cast<int>(prior->covariance.rows());
+
+    // The expected prediction through the public Predictor.
+    const double dt = steps_of(rng) * substep;
+    prediction::PredictorOptions predictor_options;
+    predictor_options.integrator = prediction::IntegratorKind::kRk4;
+    predictor_options.dt_s = substep;
+    predictor_options.stop = prediction::StopRule::horizon(dt);
+    const prediction::Predictor predictor(model, predictor_options);
+    const auto propagate = [&](const Eigen::VectorXd& x) {
+      prediction::BallState state;
+      state.p_world = x.head<3>();
+      state.v_world = x.segment<3>(3);
+      if (n == 7) state.drag_k = x(6);
+      const prediction::PathPoint end = predictor.predict(state).final();
+      Eigen::VectorXd out = x;
+      out.head<3>() = end.p_world;
+      out.segment<3>(3) = end.v_world;
+      return out;
+    };
+    Eigen::VectorXd x0(n);
+    x0.head<3>() = prior->p_world;
+    x0.segment<3>(3) = prior->v_world;
+    if (n == 7) x0(6) = *prior->drag_k;
+    const Eigen::VectorXd x_expected = propagate(x0);
+    Eigen::MatrixXd F(n, n);
+    for (int j = 0; j < n; ++j) {
+      const double h = 1e-5 * std::max(1.0, std::abs(x0(j)));
+      Eigen::VectorXd plus = x0, minus = x0;
+      plus(j) += h;
+      minus(j) -= h;
+      F.col(j) = (propagate(plus) - propagate(minus)) / (2.0 * h);
+    }
+    Eigen::MatrixXd P_expected = F * prior->covariance * F.transpose();
+    for (int i = 0; i < 3; ++i) {
+      P_expected(i, i) += q * dt * dt * dt / 3.0;
+      P_expected(i, i + 3) += q * dt * dt / 2.0;
+      P_expected(i + 3, i) += q * dt * dt / 2.0;
+      P_expected(i + 3, i + 3) += q * dt;
+    }
+    if (n == 7) P_expected(6, 6) += config.kalman.k_noise_psd * dt;
+
+    // WHEN a measurement without information arrives dt later
+    Measurement blind;
+    blind.t_s = second.t_s + dt;
+    blind.p_world = x_expected.head<3>() + Eigen::Vector3d(0.3, -0.2, 0.1);
+    blind.R = Eigen::Matrix3d::Identity() * 1e8;
+    ASSERT_EQ(filter->update(blind).status, UpdateStatus::kAccepted);
+    const auto posterior = filter->estimate();
+    ASSERT_TRUE(posterior.has_value());
+
+    // THEN mean and covariance are the finite-difference prediction
+    Eigen::VectorXd x1(n);
+    x1.head<3>() = posterior->p_world;
+    x1.segment<3>(3) = posterior->v_world;
+    if (n == 7) x1(6) = *posterior->drag_k;
+    EXPECT_VEC_NEAR(x1, x_expected, 1e-7) << name << " trial " << trial << " dt " << dt;
+    const double scale = P_expected.cwiseAbs().maxCoeff();
+    EXPECT_LT((posterior->covariance - P_expected).cwiseAbs().maxCoeff(), 1e-6 * scale)
+        << name << " trial " << trial << "\nfilter\n"
+        << posterior->covariance << "\nfinite differences\n"
+        << P_expected;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllEkfs, EkfLinearisation,
+                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k"),
+                         readable_test_name);
+
+// ---------------------------------------------------------------------------
+// Long runs: 1e5 consecutive accepted-or-gated updates (500 s of a ball that
+// never lands, the filter's own model and noise), covariance checked every
+// 1000 updates and at the end.
+class FilterLongRun : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(FilterLongRun, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
+  const std::string name = GetParam();
+  const EstimatorConfig config;
+  // GIVEN 1e5 + 1 samples of one gap-free flight
+  SyntheticTrackOptions options;
+  options.truth = own_truth_model(name);
+  options.accel_noise_psd = config.kalman.accel_noise_psd;
+  options.duration_s = 500.0;
+  options.truth_dt_s = 1e-3;
+  options.seed = 5;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+  ASSERT_EQ(track.measurements.size(), 100001u);
+  // WHEN the filter takes them all
+  const auto filter = make_estimator(name, config);
+  int outliers = 0;
+  int checks = 0;
+  for (std::size_t i = 0; i < track.measurements.size(); ++i) {
+    const UpdateStatus status = filter->update(track.measurements[i]).status;
+    if (status == UpdateStatus::kOutlier) {
+      ++outliers;
+    } else if (i > 0) {
+      ASSERT_EQ(status, UpdateStatus::kAccepted) << "update " << i << ": " << to_string(status);
+    }
+    if (i % 1000 == 0 && i > 0) {
+      // THEN the covariance is finite, exactly symmetric and positive definite throughout
+      const auto estimate = filter->estimate();
+      ASSERT_TRUE(estimate.has_value());
+      const Eigen::MatrixXd& P = estimate->covariance;
+      ASSERT_TRUE(P.allFinite()) << "update " << i;
+      ASSERT_EQ(P, P.transpose()) << "update " << i;
+      const Eigen::LLT<Eigen::MatrixXd> llt(P);
+      ASSERT_EQ(llt.info(), Eigen::Success) << "update " << i << "\n" << P;
+      // and stays a sensible steady state: position better than the 2 mm noise
+      EXPECT_LT(std::sqrt(P.topLeftCorner(3, 3).diagonal().maxCoeff()), 0.002);
+      ++checks;
+    }
+  }
+  EXPECT_EQ(checks, 100);
+  // AND the gate only dropped about its 0.1 % false-alarm rate
+  EXPECT_LT(outliers, 300) << outliers << " outliers";
+  const auto estimate = filter->estimate();
+  ASSERT_TRUE(estimate.has_value());
+  const std::size_t last = track.measurements.size() - 1;
+  EXPECT_NEAR(estimate->t_s, track.truth[last].t_s, 1e-9);
+  EXPECT_LT((estimate->p_world - track.truth[last].p_world).norm(), 0.01);
+  std::cout << "[ measured ] " << name << " after 1e5 updates: " << outliers << " gated, |v err| "
+            << (estimate->v_world - track.truth[last].v_world).norm() << " m/s\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(AllEkfs, FilterLongRun,
+                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k"),
+                         readable_test_name);
+
+// ---------------------------------------------------------------------------
+TEST(RecursiveEstimators, EstimateGoesStraightIntoThePredictor) {
+  // GIVEN 0.2 s of the default synthetic track (true k = 0.15) and its truth 0.15 s later
+  SyntheticTrackOptions options;
+  options.duration_s = 0.35;
+  options.seed = 3;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+  const std::size_t observed = 40;  // t = 0.2 s
+  const prediction::PathPoint& truth_later = track.truth.back();
+  const prediction::Predictor predictor(prediction::FlightModel(), [] {
+    prediction::PredictorOptions o;
+    o.stop = prediction::StopRule::horizon(0.15);
+    return o;
+  }());
+  for (const std::string name :
+       {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ukf-drag"}) {
+    const auto estimator = make_estimator(name);
+    for (std::size_t i = 0; i <= observed; ++i) estimator->update(track.measurements[i]);
+    const auto estimate = estimator->estimate();
+    ASSERT_TRUE(estimate.has_value()) << name;
+    // WHEN its estimate is handed to the predictor
+    prediction::PredictedPath path;
+    ASSERT_EQ(predictor.predict(estimate->to_ball_state(), path), prediction::PredictStatus::kOk)
+        << name;
+    // THEN the prediction lands near the truth: the filters' velocity sigma is
+    // about 0.1 m/s with the default process noise, i.e. about 2.5 cm (3-D)
+    // after 0.15 s; the five-sample regression is noisier.
+    EXPECT_NEAR(path.final().t_s, truth_later.t_s, 1e-9) << name;
+    const Eigen::Vector3d error = path.final().p_world - truth_later.p_world;
+    std::cout << "[ measured ] " << name << " 0.15 s prediction error " << error.norm() << " m\n";
+    EXPECT_LT(error.norm(), name == "paper-queue" ? 0.10 : 0.05) << name;
+    if (name == "paper-queue") {
+      EXPECT_EQ(path.final_covariance.size(), 0);
+      continue;
+    }
+    // AND, for the filters, inside the propagated covariance (99.9 % of chi2(3))
+    ASSERT_EQ(path.final_covariance.rows(), estimate->covariance.rows()) << name;
+    ASSERT_TRUE(path.final_covariance.allFinite()) << name;
+    const Eigen::LLT<Eigen::MatrixXd> llt(path.final_covariance);
+    ASSERT_EQ(llt.info(), Eigen::Success) << name;
+    const Eigen::Matrix3d P_position = path.final_covariance.topLeftCorner(3, 3);
+    EXPECT_LT(error.dot(P_position.ldlt().solve(error)), 16.27) << name;
+  }
+}
+
+// ---------------------------------------------------------------------------
+TEST(KalmanFilters, NonPositiveDefiniteInnovationIsANumericalFailureThatKeepsTheState) {
+  SyntheticTrackOptions options;
+  options.duration_s = 0.2;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+  for (const std::string name : {"ekf-ballistic", "ekf-drag", "ekf-drag-k", "ukf-drag"}) {
+    // GIVEN a filter and its twin after 20 samples
+    const auto subject = make_estimator(name);
+    const auto twin = make_estimator(name);
+    for (std::size_t i = 0; i < 20; ++i) {
+      subject->update(track.measurements[i]);
+      twin->update(track.measurements[i]);
+    }
+    // WHEN a measurement claims a negative-definite R (finite, but S is not PD)
+    Measurement broken = track.measurements[20];
+    broken.R = -Eigen::Matrix3d::Identity();
+    // THEN it is a numerical failure and nothing changed
+    EXPECT_EQ(subject->update(broken).status, UpdateStatus::kNumericalFailure) << name;
+    EXPECT_TRUE(testing::identical(subject->estimate(), twin->estimate())) << name;
+    for (std::size_t i = 20; i < track.measurements.size(); ++i) {
+      EXPECT_EQ(subject->update(track.measurements[i]).status,
+                twin->update(track.measurements[i]).status);
+    }
+    EXPECT_TRUE(testing::identical(subject->estimate(), twin->estimate())) << name;
+  }
+}
+
+TEST(KalmanFilters, NormalisedInnovationSquaredAveragesThreeOnTheOwnModel) {
+  // GIVEN 50 tracks of ekf-drag's own model and noise
+  const EstimatorConfig config;
+  SyntheticTrackOptions options;
+  options.truth = own_truth_model("ekf-drag");
+  options.accel_noise_psd = config.kalman.accel_noise_psd;
+  options.duration_s = 0.4;
+  double sum = 0.0;
+  int count = 0;
+  for (std::uint32_t seed = 1000; seed < 1050; ++seed) {
+    options.seed = seed;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    const auto filter = make_estimator("ekf-drag", config);
+    for (std::size_t i = 0; i < track.measurements.size(); ++i) {
+      const UpdateResult result = filter->update(track.measurements[i]);
+      // WHEN the innovations after a short settling (20 samples) are collected
+      if (i >= 20 && result.status == UpdateStatus::kAccepted) {
+        EXPECT_EQ(result.gate, config.common.gate_chi2);
+        sum += result.innovation_nis;
+        ++count;
+      }
+    }
+  }
+  // THEN their NIS averages to the 3 of chi2(3), inside the 95 % band
+  const testing::ChiSquareBand band = testing::average_chi_square_band(3, count);
+  const double average = sum / count;
+  std::cout << "[ measured ] ekf-drag average NIS " << average << " over " << count
+            << " innovations (band " << band.lower << " .. " << band.upper << ")\n";
+  EXPECT_GT(average, band.lower);
+  EXPECT_LT(average, band.upper);
+}
+
+}  // namespace
+}  // namespace intercept::estimation

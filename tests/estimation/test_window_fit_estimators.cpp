@@ -1,1 +1,350 @@
-// (to be written)
+// ceres-drag and ceres-drag-magnus through the public API (make_estimator),
+// driven by synthetic tracks from the prediction module.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/estimation/trajectory_fit.hpp"
+#include "intercept/prediction/predictor.hpp"
+#include "intercept/testing/matchers.hpp"
+#include "intercept/testing/statistics.hpp"
+#include "intercept/testing/synthetic_track.hpp"
+
+namespace intercept::estimation {
+namespace {
+
+using testing::SyntheticTrackOptions;
+
+// A brisk throw (8.2 m/s): drag decelerates it by ~10 m/s^2, so 0.3 s of 2 mm
+// data pin k down to ~1 % (the default 5 m/s throw only to ~3 %).
+SyntheticTrackOptions brisk_throw(std::uint32_t seed, double duration_s) {
+  SyntheticTrackOptions options;
+  options.v0_world = {7.0, 1.5, 4.0};
+  options.duration_s = duration_s;
+  options.seed = seed;
+  return options;
+}
+
+// Horizontal unit axis perpendicular to the horizontal flight direction: spin
+// about it keeps the flight in its vertical plane, so it stays perpendicular
+// to the velocity all along (and is the observable component).
+Eigen::Vector3d side_axis(const Eigen::Vector3d& v0) {
+  return Eigen::Vector3d(-v0.y(), v0.x(), 0.0).normalized();
+}
+
+std::optional<Estimate> run(Estimator& estimator, std::span<const Measurement> measurements) {
+  for (const Measurement& m : measurements) estimator.update(m);
+  return estimator.estimate();
+}
+
+void expect_same_estimate(const Estimate& a, const Estimate& b) {
+  EXPECT_EQ(a.t_s, b.t_s);
+  EXPECT_VEC_NEAR(a.p_world, b.p_world, 1e-12);
+  EXPECT_VEC_NEAR(a.v_world, b.v_world, 1e-12);
+  ASSERT_EQ(a.covariance.rows(), b.covariance.rows());
+  EXPECT_VEC_NEAR(a.covariance, b.covariance, 1e-15);
+  ASSERT_TRUE(a.drag_k && b.drag_k);
+  EXPECT_NEAR(*a.drag_k, *b.drag_k, 1e-12);
+}
+
+// ---------------------------------------------------------------------------
+TEST(CeresDrag, RecoversDragParameterWithinFivePercentAfterPointThreeSeconds) {
+  // GIVEN synthetic tracks (200 Hz, 2 mm noise, true k = 0.15, no spin) of a
+  // brisk throw, seeds 1..5
+  for (std::uint32_t seed = 1; seed <= 5; ++seed) {
+    const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(seed, 0.3));
+    // WHEN ceres-drag (default window: the whole flight so far) has seen 0.3 s
+    const auto estimator = make_estimator("ceres-drag");
+    const std::optional<Estimate> estimate = run(*estimator, track.measurements);
+    ASSERT_TRUE(estimate.has_value());
+    ASSERT_NEAR(estimate->t_s, 0.3, 1e-9);
+    ASSERT_TRUE(estimate->drag_k.has_value());
+    // THEN k is within 5 % of the truth, and within 4 of its own standard deviations
+    const double error = *estimate->drag_k - 0.15;
+    std::cout << "[ measured ] ceres-drag seed " << seed << ": k " << *estimate->drag_k
+              << " (sigma " << std::sqrt(estimate->covariance(6, 6)) << ")\n";
+    EXPECT_LT(std::abs(error), 0.05 * 0.15) << "seed " << seed;
+    EXPECT_LT(std::abs(error), 4.0 * std::sqrt(estimate->covariance(6, 6))) << "seed " << seed;
+  }
+}
+
+TEST(CeresDrag, DefaultThrowRecoversDragParameterWithinFivePercentRms) {
+  // GIVEN the default synthetic throw (5 m/s) for 20 seeds: there 0.3 s of
+  // 2 mm data carry sigma_k / k of about 3 % (the estimator's own figure), so
+  // per seed 5 % is a 1.6-sigma bound no unbiased estimator meets every time
+  std::vector<double> relative_errors;
+  double squared_sum = 0.0;
+  for (std::uint32_t seed = 1; seed <= 20; ++seed) {
+    SyntheticTrackOptions options;
+    options.duration_s = 0.3;
+    options.seed = seed;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    // WHEN ceres-drag has seen 0.3 s
+    const auto estimator = make_estimator("ceres-drag");
+    const std::optional<Estimate> estimate = run(*estimator, track.measurements);
+    ASSERT_TRUE(estimate.has_value());
+    const double error = *estimate->drag_k - 0.15;
+    relative_errors.push_back(error / 0.15);
+    squared_sum += error * error;
+    // THEN each seed lies within 3 of the estimator's own standard deviations
+    EXPECT_LT(std::abs(error), 3.0 * std::sqrt(estimate->covariance(6, 6))) << "seed " << seed;
+  }
+  // AND the RMS relative error is below 5 % with a bias well below it
+  const double rms = std::sqrt(squared_sum / static_cast<double>(relative_errors.size())) / 0.15;
+  std::cout << "[ measured ] ceres-drag default throw, 20 seeds: RMS relative k error " << rms
+            << ", mean " << testing::mean(relative_errors) << "\n";
+  EXPECT_LT(rms, 0.05);
+  EXPECT_LT(std::abs(testing::mean(relative_errors)), 0.02);
+}
+
+TEST(CeresDragMagnus, RecoversSpinPerpendicularToTheFlightWithinTenPercent) {
+  // GIVEN tracks with 100 rad/s of spin about the horizontal axis
+  // perpendicular to the flight direction (truth C_M = 1, the estimator's c_M)
+  for (std::uint32_t seed = 1; seed <= 5; ++seed) {
+    SyntheticTrackOptions options = brisk_throw(seed, 0.3);
+    const Eigen::Vector3d axis = side_axis(options.v0_world);
+    options.spin_world = 100.0 * axis;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    // WHEN ceres-drag-magnus has seen 0.3 s
+    const auto estimator = make_estimator("ceres-drag-magnus");
+    const std::optional<Estimate> estimate = run(*estimator, track.measurements);
+    ASSERT_TRUE(estimate.has_value());
+    ASSERT_TRUE(estimate->spin_world.has_value());
+    ASSERT_EQ(estimate->covariance.rows(), 10);
+    // THEN the spin component along that axis (perpendicular to the velocity
+    // throughout, the observable one) is within 10 % of 100 rad/s
+    const double spin = estimate->spin_world->dot(axis);
+    const double sigma = std::sqrt(axis.dot(estimate->covariance.block<3, 3>(7, 7) * axis));
+    std::cout << "[ measured ] ceres-drag-magnus seed " << seed << ": spin along the side axis "
+              << spin << " rad/s (sigma " << sigma << "), k " << *estimate->drag_k << "\n";
+    EXPECT_NEAR(spin, 100.0, 10.0) << "seed " << seed;
+    EXPECT_LT(std::abs(spin - 100.0), 4.0 * sigma) << "seed " << seed;
+    // AND k is still recovered with the spin free
+    EXPECT_NEAR(*estimate->drag_k, 0.15, 0.05 * 0.15) << "seed " << seed;
+  }
+}
+
+TEST(CeresDrag, EstimateLayoutAndPredictorHandOff) {
+  // GIVEN a track
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(3, 0.2));
+  for (const std::string name : {"ceres-drag", "ceres-drag-magnus"}) {
+    // WHEN each estimator has seen it
+    const auto estimator = make_estimator(name);
+    EXPECT_EQ(estimator->name(), name);
+    const std::optional<Estimate> estimate = run(*estimator, track.measurements);
+    ASSERT_TRUE(estimate.has_value());
+    // THEN the covariance is [p, v, k] or [p, v, k, w], symmetric positive definite
+    const bool magnus = name == "ceres-drag-magnus";
+    ASSERT_EQ(estimate->covariance.rows(), magnus ? 10 : 7);
+    EXPECT_EQ(estimate->spin_world.has_value(), magnus);
+    EXPECT_TRUE(estimate->drag_k.has_value());
+    EXPECT_VEC_NEAR(estimate->covariance, estimate->covariance.transpose(), 1e-18);
+    EXPECT_EQ(estimate->covariance.llt().info(), Eigen::Success);
+    // AND it is the state at the newest measurement, close to the truth there
+    EXPECT_DOUBLE_EQ(estimate->t_s, track.measurements.back().t_s);
+    EXPECT_VEC_NEAR(estimate->p_world, track.truth.back().p_world, 0.004);
+    EXPECT_VEC_NEAR(estimate->v_world, track.truth.back().v_world, 0.08);
+    // AND the predictor takes it as it is
+    const prediction::Predictor predictor;
+    prediction::PredictedPath path;
+    EXPECT_EQ(predictor.predict(estimate->to_ball_state(), path), prediction::PredictStatus::kOk);
+  }
+}
+
+TEST(CeresDrag, SlidingWindowEqualsABatchFitOfTheLastFrames) {
+  // GIVEN ceres-drag with a 30-frame window and a 0.3 s track (61 frames)
+  EstimatorConfig config;
+  config.window_fit.max_frames = 30;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(4, 0.3));
+  const auto estimator = make_estimator("ceres-drag", config);
+  const std::optional<Estimate> estimate = run(*estimator, track.measurements);
+  ASSERT_TRUE(estimate.has_value());
+  // WHEN the same problem is fitted in one batch over the last 30 frames
+  TrajectoryFitOptions options;
+  options.k_prior_mean = config.window_fit.k_prior_mean;
+  options.k_prior_sigma = config.window_fit.k_prior_sigma;
+  options.huber_scale_sigma = config.window_fit.huber_scale_sigma;
+  options.integration_dt_s = config.window_fit.integration_dt_s;
+  const std::span<const Measurement> last(track.measurements.end() - 30, track.measurements.end());
+  const TrajectoryFitResult batch = fit_trajectory(last, last.back().t_s, options);
+  ASSERT_TRUE(batch.converged);
+  // THEN the warm-started sliding window reached the same optimum (well
+  // inside one standard deviation) and the same covariance
+  const double sigma_p = std::sqrt(batch.covariance(0, 0));
+  const double sigma_v = std::sqrt(batch.covariance(3, 3));
+  EXPECT_VEC_NEAR(estimate->p_world, batch.p_world, 0.05 * sigma_p);
+  EXPECT_VEC_NEAR(estimate->v_world, batch.v_world, 0.05 * sigma_v);
+  EXPECT_NEAR(*estimate->drag_k, batch.drag_k, 0.05 * std::sqrt(batch.covariance(6, 6)));
+  EXPECT_NEAR(estimate->covariance(6, 6), batch.covariance(6, 6), 0.01 * batch.covariance(6, 6));
+  // AND a window that long sees far less of k than the whole flight does
+  const auto whole = make_estimator("ceres-drag");
+  const std::optional<Estimate> whole_estimate = run(*whole, track.measurements);
+  ASSERT_TRUE(whole_estimate.has_value());
+  EXPECT_GT(estimate->covariance(6, 6), 2.0 * whole_estimate->covariance(6, 6));
+}
+
+TEST(CeresDrag, WindowSecondsLimitsTheWindow) {
+  // GIVEN window_s = 0.1 s versus max_frames = 21 (the same frames at 200 Hz)
+  EstimatorConfig by_time;
+  by_time.window_fit.window_s = 0.1;
+  EstimatorConfig by_frames;
+  by_frames.window_fit.max_frames = 21;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(5, 0.25));
+  // WHEN both run over the track
+  const auto a = make_estimator("ceres-drag", by_time);
+  const auto b = make_estimator("ceres-drag", by_frames);
+  const std::optional<Estimate> ea = run(*a, track.measurements);
+  const std::optional<Estimate> eb = run(*b, track.measurements);
+  // THEN they fitted the same window
+  ASSERT_TRUE(ea && eb);
+  EXPECT_VEC_NEAR(ea->p_world, eb->p_world, 1e-7);
+  EXPECT_NEAR(ea->covariance(6, 6), eb->covariance(6, 6), 1e-3 * eb->covariance(6, 6));
+}
+
+// ---------------------------------------------------------------------------
+class CeresBadInput : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(CeresBadInput, RejectsWithTheRightStatusAndLeavesTheStateUnchanged) {
+  // GIVEN an estimator that has seen 40 good frames
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(6, 0.3));
+  const std::span<const Measurement> all(track.measurements);
+  const auto reference = make_estimator(GetParam());
+  const auto tested = make_estimator(GetParam());
+  run(*reference, all.first(40));
+  run(*tested, all.first(40));
+  const std::optional<Estimate> before = tested->estimate();
+  ASSERT_TRUE(before.has_value());
+
+  // WHEN it receives a NaN, an infinite covariance, a duplicate time, an
+  // out-of-order time and a 10 m outlier
+  Measurement nan = all[40];
+  nan.p_world.x() = std::numeric_limits<double>::quiet_NaN();
+  Measurement inf_r = all[40];
+  inf_r.R(1, 1) = std::numeric_limits<double>::infinity();
+  Measurement not_spd = all[40];
+  not_spd.R = -not_spd.R;
+  Measurement duplicate = all[39];
+  Measurement out_of_order = all[20];
+  Measurement outlier = all[40];
+  outlier.p_world.z() += 10.0;
+  // THEN each is rejected with its status
+  EXPECT_EQ(tested->update(nan).status, UpdateStatus::kNotFinite);
+  EXPECT_EQ(tested->update(inf_r).status, UpdateStatus::kNotFinite);
+  EXPECT_EQ(tested->update(not_spd).status, UpdateStatus::kNotFinite);
+  EXPECT_EQ(tested->update(duplicate).status, UpdateStatus::kStale);
+  EXPECT_EQ(tested->update(out_of_order).status, UpdateStatus::kStale);
+  const UpdateResult rejected = tested->update(outlier);
+  EXPECT_EQ(rejected.status, UpdateStatus::kOutlier);
+  EXPECT_GT(rejected.innovation_nis, rejected.gate);
+  EXPECT_DOUBLE_EQ(rejected.gate, EstimatorConfig{}.common.gate_chi2);
+  // AND the estimate is untouched, and every following one equals that of
+  // an estimator that never saw the bad measurements
+  expect_same_estimate(*tested->estimate(), *before);
+  for (std::size_t i = 40; i < all.size(); ++i) {
+    const UpdateResult a = tested->update(all[i]);
+    const UpdateResult b = reference->update(all[i]);
+    EXPECT_EQ(a.status, UpdateStatus::kAccepted);
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_NEAR(a.innovation_nis, b.innovation_nis, 1e-9 * (1.0 + b.innovation_nis));
+    expect_same_estimate(*tested->estimate(), *reference->estimate());
+  }
+}
+
+TEST_P(CeresBadInput, GapLongerThanTheLimitRestartsTheTrack) {
+  // GIVEN an estimator that has seen 0.1 s of a flight
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(7, 0.3));
+  const auto estimator = make_estimator(GetParam());
+  run(*estimator, std::span<const Measurement>(track.measurements).first(21));
+  ASSERT_TRUE(estimator->estimate().has_value());
+  // WHEN the next measurement comes 0.3 s later (gap limit 0.25 s)
+  Measurement late = track.measurements[21];
+  late.t_s += 0.3;
+  // THEN the track restarts from it: kReset, and no estimate until enough frames
+  EXPECT_EQ(estimator->update(late).status, UpdateStatus::kReset);
+  EXPECT_FALSE(estimator->estimate().has_value());
+  // AND reset() forgets everything
+  estimator->reset();
+  EXPECT_FALSE(estimator->estimate().has_value());
+  EXPECT_EQ(estimator->update(track.measurements[0]).status, UpdateStatus::kInitializing);
+}
+
+INSTANTIATE_TEST_SUITE_P(Estimators, CeresBadInput,
+                         ::testing::Values("ceres-drag", "ceres-drag-magnus"),
+                         [](const ::testing::TestParamInfo<std::string>& param_info) {
+                           std::string name = param_info.param;
+                           std::replace(name.begin(), name.end(), '-', '_');
+                           return name;
+                         });
+
+// ---------------------------------------------------------------------------
+TEST(CeresDrag, NonConvergenceIsReportedAndNoEstimateIsMadeUp) {
+  // GIVEN ceres-drag allowed a single solver iteration: from the polynomial
+  // start the fit cannot meet its convergence test
+  EstimatorConfig config;
+  config.window_fit.max_iterations = 1;
+  const auto estimator = make_estimator("ceres-drag", config);
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(8, 0.1));
+  // WHEN it is fed a track
+  int failures = 0;
+  for (std::size_t i = 0; i < track.measurements.size(); ++i) {
+    const UpdateStatus status = estimator->update(track.measurements[i]).status;
+    // THEN the first min_measurements - 1 frames initialise, every fit after
+    // that reports kNumericalFailure, and no estimate is ever produced
+    if (static_cast<int>(i) + 1 < config.window_fit.min_measurements) {
+      EXPECT_EQ(status, UpdateStatus::kInitializing) << i;
+    } else {
+      EXPECT_EQ(status, UpdateStatus::kNumericalFailure) << i;
+      ++failures;
+    }
+    EXPECT_FALSE(estimator->estimate().has_value()) << i;
+  }
+  EXPECT_GT(failures, 10);
+}
+
+TEST(CeresDrag, PoisonedMeasurementsFailNumericallyAndKeepThePreviousEstimate) {
+  // GIVEN ceres-drag-magnus with a good estimate after 30 frames
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(9, 0.3));
+  const std::span<const Measurement> all(track.measurements);
+  const auto estimator = make_estimator("ceres-drag-magnus");
+  run(*estimator, all.first(30));
+  const std::optional<Estimate> before = estimator->estimate();
+  ASSERT_TRUE(before.has_value());
+  // WHEN a run of finite but absurd measurements (1e154 m: their whitened
+  // squares overflow) arrives
+  std::vector<UpdateStatus> statuses;
+  for (std::size_t i = 30; i < 38; ++i) {
+    Measurement poisoned = all[i];
+    poisoned.p_world = Eigen::Vector3d::Constant(1e154);
+    statuses.push_back(estimator->update(poisoned).status);
+    // THEN the estimate stays the previous one, finite
+    const std::optional<Estimate> now = estimator->estimate();
+    ASSERT_TRUE(now.has_value());
+    expect_same_estimate(*now, *before);
+    EXPECT_TRUE(now->p_world.allFinite() && now->covariance.allFinite());
+  }
+  // AND the gate rejects them as outliers until its lock-out guard lets one
+  // through, whose fit then fails numerically (reported, not swallowed)
+  EXPECT_EQ(statuses.front(), UpdateStatus::kOutlier);
+  EXPECT_NE(std::find(statuses.begin(), statuses.end(), UpdateStatus::kNumericalFailure),
+            statuses.end());
+  for (UpdateStatus s : statuses) {
+    EXPECT_TRUE(s == UpdateStatus::kOutlier || s == UpdateStatus::kNumericalFailure);
+  }
+  // AND good measurements are taken in again afterwards
+  EXPECT_EQ(estimator->update(all[38]).status, UpdateStatus::kAccepted);
+  EXPECT_GT(estimator->estimate()->t_s, before->t_s);
+}
+
+}  // namespace
+}  // namespace intercept::estimation

@@ -1,1 +1,96 @@
-// (to be written)
+// BM_Update/<estimator>: the cost of one Estimator::update in steady state for
+// the Ceres-based estimators:
+//   ceres-drag, ceres-drag-magnus  sliding window of 30 frames (max_frames = 30)
+//   smoother                        20-state window (marginalising one state per update)
+//
+// The measurement stream (1 s of a throw at 200 Hz, 2 mm noise, truth k = 0.15
+// and, for -magnus, 100 rad/s of side spin) is computed before the timed loop.
+// The first frames that fill the window are fed untimed; when the stream runs
+// out, the estimator is reset and re-filled with the timer paused.
+
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Core>
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/prediction/predictor.hpp"
+
+namespace {
+
+using intercept::estimation::EstimatorConfig;
+using intercept::estimation::Measurement;
+
+std::vector<Measurement> stream_for(const std::string& estimator_name) {
+  namespace prediction = intercept::prediction;
+  prediction::FlightModel::Options truth;
+  truth.drag = prediction::DragModel::direct_k(0.15);
+  prediction::PredictorOptions options;
+  options.dt_s = 1e-4;
+  options.stop = prediction::StopRule::horizon(1.0);
+  const prediction::Predictor predictor(prediction::FlightModel(truth), options);
+  prediction::BallState start;
+  start.p_world = Eigen::Vector3d(0.0, 0.0, 1.0);
+  start.v_world = Eigen::Vector3d(6.0, 1.0, 5.0);
+  if (estimator_name == "ceres-drag-magnus") {
+    start.spin_world = 100.0 * Eigen::Vector3d(-1.0, 6.0, 0.0).normalized();
+  }
+  const prediction::PredictedPath path = predictor.predict(start);
+
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0.0, 0.002);
+  std::vector<Measurement> stream;
+  for (int i = 0; i <= 200; ++i) {
+    const prediction::PathPoint truth_point = path.at(i / 200.0);
+    Measurement m;
+    m.t_s = truth_point.t_s;
+    const double nx = noise(rng), ny = noise(rng), nz = noise(rng);
+    m.p_world = truth_point.p_world + Eigen::Vector3d(nx, ny, nz);
+    m.R = Eigen::Matrix3d::Identity() * 0.002 * 0.002;
+    stream.push_back(m);
+  }
+  return stream;
+}
+
+void BM_Update(benchmark::State& state, const std::string& estimator_name) {
+  EstimatorConfig config;
+  config.window_fit.max_frames = 30;
+  config.smoother.window_states = 20;
+  const std::size_t warm_frames = estimator_name == "smoother" ? 20 : 30;
+  const std::vector<Measurement> stream = stream_for(estimator_name);
+  const auto estimator = intercept::estimation::make_estimator(estimator_name, config);
+  const auto warm_up = [&] {
+    estimator->reset();
+    for (std::size_t i = 0; i < warm_frames; ++i) estimator->update(stream[i]);
+  };
+  warm_up();
+  std::size_t next = warm_frames;
+  std::int64_t accepted = 0;
+  for (auto _ : state) {
+    if (next == stream.size()) {
+      state.PauseTiming();
+      warm_up();
+      next = warm_frames;
+      state.ResumeTiming();
+    }
+    const intercept::estimation::UpdateResult result = estimator->update(stream[next++]);
+    benchmark::DoNotOptimize(result);
+    accepted += intercept::estimation::accepted(result.status) ? 1 : 0;
+  }
+  state.counters["accepted_fraction"] =
+      static_cast<double>(accepted) / static_cast<double>(state.iterations());
+}
+
+[[maybe_unused]] const bool kRegistered = [] {
+  for (const char* name : {"ceres-drag", "ceres-drag-magnus", "smoother"}) {
+    benchmark::RegisterBenchmark((std::string("BM_Update/") + name).c_str(), BM_Update,
+                                 std::string(name))
+        ->Unit(benchmark::kMicrosecond);
+  }
+  return true;
+}();
+
+}  // namespace

@@ -1,8 +1,153 @@
+// intercept evaluate: compare estimators on recorded tracks with the
+// observe/horizon protocol of ARCHITECTURE.md (estimation/evaluation.hpp).
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
 #include "cli_common.hpp"
+#include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/estimation/evaluation.hpp"
+#include "intercept/estimation/track_io.hpp"
 #include "intercept/prediction/error.hpp"
+
 namespace intercept::cli {
-Command add_evaluate_command(CLI::App& root) {
-  CLI::App* app = root.add_subcommand("evaluate", "placeholder");
-  return {app, []() -> int { throw Error("evaluate: not available"); }};
+namespace {
+
+struct EvaluateArgs {
+  std::vector<std::string> tracks;
+  std::string estimators;
+  double observe = 0.0;
+  double horizon = 0.0;
+  std::string up = "z";
+  double sigma = estimation::EvaluationOptions{}.default_sigma_m;
+  double max_gap = estimation::SegmentationOptions{}.max_gap_s;
+  bool skip_bad_rows = false;
+  bool json = false;
+};
+
+std::vector<std::string> parse_estimators(const std::string& text) {
+  if (text == "all") return estimation::estimator_names();
+  std::vector<std::string> names;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = text.find(',', start);
+    const std::string name = text.substr(start, end == std::string::npos ? end : end - start);
+    if (name.empty()) throw Error("--estimator: empty name in '" + text + "'");
+    names.push_back(name);
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return names;
 }
+
+int run_evaluate(const EvaluateArgs& args) {
+  require_positive(args.observe, "--observe");
+  require_positive(args.horizon, "--horizon");
+  require_positive(args.sigma, "--sigma");
+  require_positive(args.max_gap, "--max-gap");
+  const std::vector<std::string> names = parse_estimators(args.estimators);
+  estimation::EstimatorConfig config;
+  for (const std::string& name : names) {
+    try {
+      (void)estimation::make_estimator(name, config);  // unknown names fail before any work
+    } catch (const Error& e) {
+      throw Error(std::string("--estimator: ") + e.what());
+    }
+  }
+
+  estimation::EvaluationOptions options;
+  options.observe_s = args.observe;
+  options.horizon_s = args.horizon;
+  options.default_sigma_m = args.sigma;
+  estimation::SegmentationOptions segmentation;
+  segmentation.max_gap_s = args.max_gap;
+  estimation::ReadOptions read_options;
+  read_options.up = estimation::parse_up_axis(args.up);
+  read_options.skip_bad_rows = args.skip_bad_rows;
+
+  std::vector<estimation::EvaluationCase> cases;
+  estimation::CaseSkips skips;
+  std::size_t segment_count = 0;
+  for (const std::string& path : args.tracks) {
+    estimation::ReadStats stats;
+    const estimation::Track track = estimation::read_track(path, read_options, &stats);
+    if (stats.rows_skipped > 0) {
+      std::cerr << "note: " << path << ": skipped " << stats.rows_skipped
+                << " bad row(s); first: " << stats.first_skipped << "\n";
+    }
+    const std::vector<estimation::FlightSegment> segments =
+        estimation::segment_free_flights(track, segmentation);
+    segment_count += segments.size();
+    std::vector<estimation::EvaluationCase> track_cases =
+        estimation::make_evaluation_cases(track, segments, options, &skips);
+    for (auto& c : track_cases) cases.push_back(std::move(c));
+  }
+
+  nlohmann::json out;
+  out["observe_s"] = args.observe;
+  out["horizon_s"] = args.horizon;
+  out["results"] = nlohmann::json::array();
+  if (!args.json) {
+    std::printf(
+        "evaluate: %zu track(s), %zu free-flight segments, %zu long enough (observe %g s, "
+        "horizon %g s; %zu skipped: no sample within half a frame of the target, %zu: too few "
+        "observed)\n",
+        args.tracks.size(), segment_count, cases.size(), args.observe, args.horizon,
+        skips.no_sample_near_target, skips.too_few_observed);
+    std::printf("%-20s %9s %15s %12s %17s\n", "estimator", "segments", "median_error_m",
+                "p90_error_m", "mean_update_us");
+  }
+  for (const std::string& name : names) {
+    const estimation::EvaluationResult r =
+        estimation::evaluate_estimator(name, config, cases, options);
+    out["results"].push_back({{"estimator", r.estimator},
+                              {"segments", r.segments},
+                              {"median_error_m", r.median_error_m},
+                              {"p90_error_m", r.p90_error_m},
+                              {"mean_update_us", r.mean_update_us}});
+    if (!args.json) {
+      std::printf(
+          "%-20s %9zu %15.4f %12.4f %17.2f%s\n", r.estimator.c_str(), r.segments, r.median_error_m,
+          r.p90_error_m, r.mean_update_us,
+          r.failed > 0 ? ("  (" + std::to_string(r.failed) + " without an estimate)").c_str() : "");
+    }
+  }
+  if (args.json) std::cout << out.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+Command add_evaluate_command(CLI::App& root) {
+  auto args = std::make_shared<EvaluateArgs>();
+  CLI::App* app = root.add_subcommand(
+      "evaluate",
+      "Compare estimators on recorded tracks: per free-flight segment, observe the first "
+      "--observe seconds, predict --horizon seconds further, compare with the measured sample "
+      "nearest that time");
+  app->add_option("tracks", args->tracks, "Track files (CSV: t,x,y,z[,sx,sy,sz])")
+      ->required()
+      ->type_name("TRACK.csv...");
+  app->add_option("--estimator", args->estimators,
+                  "Estimator names, comma-separated (see `intercept list`), or all")
+      ->required();
+  app->add_option("--observe", args->observe, "Observed time from the segment start [s]")
+      ->required();
+  app->add_option("--horizon", args->horizon, "Prediction horizon after the observation [s]")
+      ->required();
+  app->add_option("--up", args->up, "Up axis of the files: z, or y (rotated: (x,y,z) -> (x,-z,y))")
+      ->check(CLI::IsMember({"z", "y"}))
+      ->capture_default_str();
+  app->add_option("--sigma", args->sigma,
+                  "Position sigma [m] per axis (measurement R) for files without sx,sy,sz")
+      ->capture_default_str();
+  app->add_option("--max-gap", args->max_gap, "A longer time gap [s] ends a segment")
+      ->capture_default_str();
+  app->add_flag("--skip-bad-rows", args->skip_bad_rows,
+                "Skip malformed rows (reported on stderr) instead of failing");
+  app->add_flag("--json", args->json, "One JSON document on stdout");
+  return {app, [args]() { return run_evaluate(*args); }};
+}
+
 }  // namespace intercept::cli

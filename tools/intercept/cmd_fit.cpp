@@ -1,8 +1,121 @@
+// intercept fit: split a recorded track into free flights and fit each with
+// the batch trajectory fit (gravity + drag, optionally + Magnus).
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
 #include "cli_common.hpp"
+#include "intercept/estimation/segmentation.hpp"
+#include "intercept/estimation/track_io.hpp"
+#include "intercept/estimation/trajectory_fit.hpp"
 #include "intercept/prediction/error.hpp"
+
 namespace intercept::cli {
-Command add_fit_command(CLI::App& root) {
-  CLI::App* app = root.add_subcommand("fit", "placeholder");
-  return {app, []() -> int { throw Error("fit: not available"); }};
+namespace {
+
+struct FitArgs {
+  std::string track;
+  std::string model = "drag";
+  std::string up = "z";
+  double sigma = 0.002;
+  double max_gap = estimation::SegmentationOptions{}.max_gap_s;
+  bool skip_bad_rows = false;
+  bool json = false;
+};
+
+int run_fit(const FitArgs& args) {
+  require_positive(args.sigma, "--sigma");
+  require_positive(args.max_gap, "--max-gap");
+  estimation::ReadOptions read_options;
+  read_options.up = estimation::parse_up_axis(args.up);
+  read_options.skip_bad_rows = args.skip_bad_rows;
+  estimation::ReadStats stats;
+  const estimation::Track track = estimation::read_track(args.track, read_options, &stats);
+  if (stats.rows_skipped > 0) {
+    std::cerr << "note: " << args.track << ": skipped " << stats.rows_skipped
+              << " bad row(s); first: " << stats.first_skipped << "\n";
+  }
+
+  estimation::SegmentationOptions segmentation;
+  segmentation.max_gap_s = args.max_gap;
+  const std::vector<estimation::FlightSegment> segments =
+      estimation::segment_free_flights(track, segmentation);
+
+  estimation::TrajectoryFitOptions fit_options;
+  fit_options.fit_spin = args.model == "drag-magnus";
+
+  nlohmann::json out;
+  out["track"] = args.track;
+  out["segments"] = nlohmann::json::array();
+  if (!args.json) {
+    std::printf("track %s: %zu samples, %zu free-flight segments, model %s\n", args.track.c_str(),
+                track.size(), segments.size(), args.model.c_str());
+    std::printf("%3s %9s %9s %7s %8s %8s %7s %24s %24s\n", "#", "t_start", "t_end", "samples",
+                "rms_mm", "max_mm", "k[1/m]", "v0 [m/s]", "spin [rad/s]");
+  }
+  for (std::size_t s = 0; s < segments.size(); ++s) {
+    const estimation::FlightSegment& segment = segments[s];
+    const std::vector<estimation::Measurement> measurements =
+        estimation::segment_measurements(track, segment, args.sigma);
+    const estimation::TrajectoryFitResult fit =
+        estimation::fit_trajectory(measurements, segment.t_start_s, fit_options);
+    nlohmann::json entry;
+    entry["t_start"] = segment.t_start_s;
+    entry["t_end"] = segment.t_end_s;
+    entry["samples"] = measurements.size();
+    entry["p0"] = to_json(fit.p_world);
+    entry["v0"] = to_json(fit.v_world);
+    entry["k"] = fit.drag_k;
+    entry["spin"] = fit_options.fit_spin ? to_json(fit.spin_world) : nlohmann::json(nullptr);
+    entry["rms_m"] = fit.rms_m;
+    entry["max_residual_m"] = fit.max_residual_m;
+    entry["covariance"] = to_json(fit.covariance);
+    out["segments"].push_back(entry);
+    if (!args.json) {
+      char v0[64];
+      char spin[64] = "-";
+      std::snprintf(v0, sizeof v0, "(%.2f, %.2f, %.2f)", fit.v_world.x(), fit.v_world.y(),
+                    fit.v_world.z());
+      if (fit_options.fit_spin) {
+        std::snprintf(spin, sizeof spin, "(%.0f, %.0f, %.0f)", fit.spin_world.x(),
+                      fit.spin_world.y(), fit.spin_world.z());
+      }
+      std::printf("%3zu %9.4f %9.4f %7zu %8.2f %8.2f %7.3f %24s %24s%s\n", s, segment.t_start_s,
+                  segment.t_end_s, measurements.size(), 1e3 * fit.rms_m, 1e3 * fit.max_residual_m,
+                  fit.drag_k, v0, spin, fit.converged ? "" : "  (not converged)");
+    }
+  }
+  if (args.json) std::cout << out.dump(2) << "\n";
+  return 0;
 }
+
+}  // namespace
+
+Command add_fit_command(CLI::App& root) {
+  auto args = std::make_shared<FitArgs>();
+  CLI::App* app = root.add_subcommand(
+      "fit",
+      "Split a recorded track into free-flight segments (at impacts and gaps) and fit each with "
+      "gravity + drag (k free) or gravity + drag + Magnus (k and spin free); ENU, z up, SI units");
+  app->add_option("track", args->track, "Track file (CSV: t,x,y,z[,sx,sy,sz])")
+      ->required()
+      ->type_name("TRACK.csv");
+  app->add_option("--model", args->model, "drag or drag-magnus")
+      ->check(CLI::IsMember({"drag", "drag-magnus"}))
+      ->capture_default_str();
+  app->add_option("--up", args->up, "Up axis of the file: z, or y (rotated: (x,y,z) -> (x,-z,y))")
+      ->check(CLI::IsMember({"z", "y"}))
+      ->capture_default_str();
+  app->add_option("--sigma", args->sigma,
+                  "Position sigma [m] per axis for files without sx,sy,sz columns")
+      ->capture_default_str();
+  app->add_option("--max-gap", args->max_gap, "A longer time gap [s] ends a segment")
+      ->capture_default_str();
+  app->add_flag("--skip-bad-rows", args->skip_bad_rows,
+                "Skip malformed rows (reported on stderr) instead of failing");
+  app->add_flag("--json", args->json, "One JSON document on stdout");
+  return {app, [args]() { return run_fit(*args); }};
+}
+
 }  // namespace intercept::cli

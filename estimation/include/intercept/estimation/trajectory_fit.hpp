@@ -13,9 +13,15 @@
 // Only the spin component perpendicular to the velocity is observable; the
 // spin prior keeps the parallel component at its prior mean (0).
 //
+// k >= 0 (drag never pushes; the predictor refuses k < 0): when the free optimum
+// has k < 0 the fit is redone with k held at 0; its covariance keeps k free.
+//
 // Cost (whitened, W_i = L_i^-1 with R_i = L_i L_i^T):
 //   sum_i rho(|W_i (p_model(t_i) - z_i)|^2) + ((k - k_prior_mean) / k_prior_sigma)^2
-//   + |w|^2 / spin_prior_sigma^2,   rho = Huber with scale huber_scale_sigma.
+//   + |w|^2 / spin_prior_sigma^2,   rho = Huber with scale huber_scale_sigma,
+// applied to each measurement's 3-D whitened residual (rho(s) = s for s <= b^2,
+// 2 b sqrt(s) - b^2 beyond). The covariance is the Gauss-Newton one at the
+// optimum, (J^T J)^-1 of the robustified, whitened residuals and priors.
 // All measurements share one integration pass (one Ceres residual block), so a
 // fit costs O(N) integration steps. Without a warm start the fit starts from a
 // per-axis quadratic fit of the samples nearest t_ref (k = k_initial, no spin)
@@ -34,8 +40,10 @@
 namespace intercept::estimation {
 
 struct TrajectoryFitOptions {
+  /// Ball, air and c_M; its drag model is not used (k is fitted).
   prediction::FlightModel::Options model;
   bool fit_spin = false;
+  /// Starting k [1/m] when there is no warm start.
   double k_initial = 0.12;
   double k_prior_mean = 0.12;
   double k_prior_sigma = 0.08;
@@ -43,12 +51,16 @@ struct TrajectoryFitOptions {
   /// Huber scale in units of the measurement standard deviation; <= 0 for plain least squares.
   double huber_scale_sigma = 3.0;
   int max_iterations = 50;
+  /// Longest RK4 step of the model integration [s].
   double integration_dt_s = 0.002;
   bool compute_covariance = true;
+  /// Throws intercept::Error naming the first invalid field.
   void validate() const;
 };
 
 struct TrajectoryFitResult {
+  /// Ceres converged (its tolerances, or a step on which the Gauss-Newton model
+  /// was exact to 1e-3); false also when it hit max_iterations.
   bool converged = false;
   std::string message;  ///< Ceres' termination message
   int iterations = 0;
@@ -61,8 +73,8 @@ struct TrajectoryFitResult {
   bool spin_fitted = false;
   /// [p, v, k] (7x7) or [p, v, k, w] (10x10); empty if not computed or rank-deficient.
   Eigen::MatrixXd covariance;
-  double rms_m = 0.0;           ///< RMS of the 3-D residual norms
-  double max_residual_m = 0.0;  ///< largest 3-D residual norm
+  double rms_m = 0.0;                        ///< RMS of the 3-D residual norms
+  double max_residual_m = 0.0;               ///< largest 3-D residual norm
   std::vector<Eigen::Vector3d> residuals_m;  ///< measured minus model, per measurement
 
   /// The fitted state at t_ref as an Estimate (drag_k and, with spin, spin_world set).

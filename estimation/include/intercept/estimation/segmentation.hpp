@@ -1,0 +1,116 @@
+#pragma once
+// Segmentation of a recorded track into free flights.
+//
+// A track (a ball launcher's shot, table bounces, racket hits) is split at
+// impacts and at time gaps. Impacts are velocity discontinuities, found by a
+// residual test against the flight model, not by a threshold on z:
+//
+//   1. A segment starts with `min_fit_samples` consecutive samples whose
+//      joint fit is consistent (fit chi-square below its 99.9% quantile,
+//      Wilson-Hilferty); otherwise its first sample is dropped and the test
+//      repeated.
+//   2. The reference model is fitted to the newest samples of the segment
+//      (a sliding window of `window_s`) by Gauss-Newton: unknowns the state
+//      [p, v] at the newest sample and a constant acceleration bias b, which
+//      absorbs the Magnus force and any drag error over the window (Gaussian
+//      prior, sigma `accel_bias_prior_sigma`):
+//          dp/dt = v,   dv/dt = a_model(v) + b,   a_model = g - k(|v|)|v| v
+//      (prediction::FlightModel, Jacobians by automatic differentiation).
+//   3. Each new sample z_j is tested against the prediction h_j with
+//          d2 = r^T S^-1 r,   r = z_j - h_j,   S = R_j + s_m^2 I + J_j P J_j^T
+//      (R_j the measurement noise, s_m `model_sigma_m`, P the fit's parameter
+//      covariance). d2 <= gate_chi2 (3 dof) accepts it and the window is
+//      re-fitted. `confirm_samples` consecutive failures are an impact: the
+//      segment ends before the first failing sample, then up to
+//      `max_refine_samples` earlier samples move to the next segment when the
+//      next segment's fit explains them better (an impact just before a
+//      sample deviates too little to fail). Fewer consecutive failures
+//      followed by a pass are noise (kept) or, with d2 > outlier_chi2,
+//      isolated outliers (left out of the segment).
+//   4. A gap longer than `max_gap_s` between samples ends the segment.
+//   5. Segments with fewer than `min_segment_samples` samples are dropped.
+//
+// Noise R_j: the track's sx, sy, sz when present, else noise_sigma_m when > 0,
+// else per-axis sigma estimated from the track (estimate_noise_sigma()).
+// Frame and units: ENU world frame, z up; SI units.
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <vector>
+
+#include "intercept/estimation/measurement.hpp"
+#include "intercept/estimation/track.hpp"
+#include "intercept/prediction/flight_model.hpp"
+
+namespace intercept::estimation {
+
+struct SegmentationOptions {
+  /// Gravity and drag of the reference model (Morrison drag by default).
+  prediction::FlightModel::Options model;
+  /// A larger time step between consecutive samples ends a segment [s].
+  double max_gap_s = 0.1;
+  /// Per-axis position noise [m] for tracks without sx, sy, sz; 0 = estimate it.
+  double noise_sigma_m = 0.0;
+  /// Floor of the estimated noise sigma [m].
+  double min_noise_sigma_m = 5e-4;
+  /// Model-error allowance added in quadrature to the noise [m].
+  double model_sigma_m = 1e-3;
+  /// Sliding window of the reference fit [s] (at least min_fit_samples samples).
+  double window_s = 0.15;
+  /// Samples of the initial fit of a segment, before testing starts.
+  int min_fit_samples = 6;
+  /// Chi-square gate (3 dof) on the new sample's residual; 16.27 = 99.9%.
+  double gate_chi2 = 16.27;
+  /// Consecutive failing samples that make an impact.
+  int confirm_samples = 3;
+  /// A failing sample followed by a pass is left out as an outlier when its
+  /// d2 exceeds this (30: p = 1e-6 for 3 dof), else it is kept (noise).
+  double outlier_chi2 = 30.0;
+  /// Shorter segments are dropped.
+  int min_segment_samples = 10;
+  /// Prior sigma of the acceleration bias b [m/s^2].
+  double accel_bias_prior_sigma = 3.0;
+  /// Samples before the first failing one that may move to the next segment.
+  int max_refine_samples = 2;
+  /// Largest RK4 step of the reference model [s].
+  double max_step_s = 0.005;
+  /// Throws intercept::Error naming the first invalid field.
+  void validate() const;
+};
+
+enum class SegmentEnd { kImpact, kGap, kTrackEnd };
+const char* to_string(SegmentEnd end);
+
+/// One free flight: the samples [begin, end) of the track minus `outliers`.
+struct FlightSegment {
+  std::size_t begin = 0;
+  std::size_t end = 0;
+  /// Indices in [begin, end) left out as isolated outliers (sorted).
+  std::vector<std::size_t> outliers;
+  SegmentEnd end_reason = SegmentEnd::kTrackEnd;
+  double t_start_s = 0.0;  ///< time of the first sample
+  double t_end_s = 0.0;    ///< time of the last sample
+
+  std::size_t sample_count() const { return end - begin - outliers.size(); }
+  double duration_s() const { return t_end_s - t_start_s; }
+  /// The track indices of the segment's samples (outliers left out), increasing.
+  std::vector<std::size_t> sample_indices() const;
+};
+
+/// Splits `track` into free-flight segments (in time order). Throws
+/// intercept::Error for invalid options or a track that does not validate.
+std::vector<FlightSegment> segment_free_flights(const Track& track,
+                                                const SegmentationOptions& options = {});
+
+/// The segment's samples as Measurements (Track::measurement with default_sigma_m).
+std::vector<Measurement> segment_measurements(const Track& track, const FlightSegment& segment,
+                                              double default_sigma_m);
+
+/// Robust per-axis position noise [m]: residuals of local quadratic fits over
+/// 7 consecutive samples (no gap above max_gap_s), at the centre sample,
+/// scaled by 1 / sqrt(1 - leverage); sigma = 1.4826 median |residual|.
+/// Returns NaN components when the track has no such window.
+Eigen::Vector3d estimate_noise_sigma(const Track& track, double max_gap_s);
+
+}  // namespace intercept::estimation
