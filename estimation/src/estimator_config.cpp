@@ -42,8 +42,7 @@ void KalmanOptions::validate() const {
   require(positive(k_sigma), "kalman", "k_sigma", "> 0", k_sigma);
   require(non_negative(k_noise_psd), "kalman", "k_noise_psd", ">= 0", k_noise_psd);
   require(positive(max_substep_s), "kalman", "max_substep_s", "> 0", max_substep_s);
-  require(positive(ukf_alpha) && ukf_alpha <= 1.0, "ukf-drag", "ukf_alpha", "in (0, 1]",
-          ukf_alpha);
+  require(positive(ukf_alpha) && ukf_alpha <= 1.0, "ukf-drag", "ukf_alpha", "in (0, 1]", ukf_alpha);
   require(non_negative(ukf_beta), "ukf-drag", "ukf_beta", ">= 0", ukf_beta);
   require(std::isfinite(ukf_kappa), "ukf-drag", "ukf_kappa", "finite", ukf_kappa);
 }
@@ -56,11 +55,9 @@ void WindowFitOptions::validate() const {
           huber_scale_sigma);
   require(non_negative(k_prior_mean), "window fit", "k_prior_mean", ">= 0", k_prior_mean);
   require(positive(k_prior_sigma), "window fit", "k_prior_sigma", "> 0", k_prior_sigma);
-  require(positive(spin_prior_sigma), "window fit", "spin_prior_sigma", "> 0",
-          spin_prior_sigma);
+  require(positive(spin_prior_sigma), "window fit", "spin_prior_sigma", "> 0", spin_prior_sigma);
   require(max_iterations >= 1, "window fit", "max_iterations", ">= 1", max_iterations);
-  require(positive(integration_dt_s), "window fit", "integration_dt_s", "> 0",
-          integration_dt_s);
+  require(positive(integration_dt_s), "window fit", "integration_dt_s", "> 0", integration_dt_s);
 }
 
 void SmootherOptions::validate() const {

@@ -27,8 +27,7 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
 
 }  // namespace
 
-std::unique_ptr<Estimator> make_estimator(const std::string& name,
-                                          const EstimatorConfig& config) {
+std::unique_ptr<Estimator> make_estimator(const std::string& name, const EstimatorConfig& config) {
   for (const auto& [entry_name, factory] : registry()) {
     if (entry_name == name) {
       config.validate();

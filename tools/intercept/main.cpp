@@ -10,8 +10,9 @@
 #include "intercept/prediction/error.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"intercept: estimate, predict and intercept a thrown ball seen by a UAV depth camera",
-               "intercept"};
+  CLI::App app{
+      "intercept: estimate, predict and intercept a thrown ball seen by a UAV depth camera",
+      "intercept"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "intercept 0.1.0");
   std::vector<intercept::cli::Command> commands = {

@@ -30,8 +30,8 @@ struct Estimate {
   Eigen::Vector3d v_world = Eigen::Vector3d::Zero();
   /// Layout [p, v, k?, w?]; empty when the estimator has no covariance (paper-queue).
   Eigen::MatrixXd covariance;
-  std::optional<double> drag_k;              ///< [1/m], when estimated
-  std::optional<Eigen::Vector3d> spin_world; ///< [rad/s], when estimated
+  std::optional<double> drag_k;               ///< [1/m], when estimated
+  std::optional<Eigen::Vector3d> spin_world;  ///< [rad/s], when estimated
 
   /// The predictor's input. The covariance keeps its layout; spin is set when estimated.
   prediction::BallState to_ball_state() const;
@@ -41,12 +41,12 @@ struct Estimate {
 /// accepts the measurement as the first of a new track) change the state.
 enum class UpdateStatus {
   kAccepted,
-  kReset,          ///< gap longer than the configured limit: state restarted from this one
-  kInitializing,   ///< accepted, but too few measurements for an estimate yet
-  kOutlier,        ///< innovation failed the chi-square gate
-  kStale,          ///< time not after the last accepted one (out of order or duplicate)
-  kNotFinite,      ///< NaN or inf in the time, position or covariance
-  kNumericalFailure ///< the update failed numerically; state kept as before
+  kReset,            ///< gap longer than the configured limit: state restarted from this one
+  kInitializing,     ///< accepted, but too few measurements for an estimate yet
+  kOutlier,          ///< innovation failed the chi-square gate
+  kStale,            ///< time not after the last accepted one (out of order or duplicate)
+  kNotFinite,        ///< NaN or inf in the time, position or covariance
+  kNumericalFailure  ///< the update failed numerically; state kept as before
 };
 
 const char* to_string(UpdateStatus status);

@@ -21,8 +21,7 @@ template <typename A, typename B>
   if (error <= tolerance) return ::testing::AssertionSuccess();
   std::ostringstream out;
   out << a_expr << " = [" << a.transpose() << "]\n"
-      << b_expr << " = [" << b.transpose() << "]\nmax |difference| " << error << " > "
-      << tolerance;
+      << b_expr << " = [" << b.transpose() << "]\nmax |difference| " << error << " > " << tolerance;
   return ::testing::AssertionFailure() << out.str();
 }
 
