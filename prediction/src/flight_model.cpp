@@ -33,13 +33,18 @@ FlightModel::FlightModel(const Options& options) : options_(options) {
     case DragModel::Kind::kMorrison: {
       constant_k_ = 0.0;
       using Dual = Eigen::AutoDiffScalar<Eigen::Matrix<double, 1, 1>>;
-      const auto knots = static_cast<std::size_t>(kTableMaxSpeed * kTableKnotsPerSpeed) + 2;
-      auto table = std::make_shared<std::vector<double>>(2 * knots);
-      for (std::size_t i = 0; i < knots; ++i) {
-        const Dual speed(static_cast<double>(i) / kTableKnotsPerSpeed, 1, 0);
-        const Dual m = morrison_cd_times_re(Dual(reynolds_per_speed_ * speed));
-        (*table)[2 * i] = m.value();
-        (*table)[2 * i + 1] = m.derivatives()[0];
+      const int knots = kTableOctaves * kTableIntervalsPerOctave + 1;
+      auto table = std::make_shared<std::vector<double>>(2 * static_cast<std::size_t>(knots));
+      for (int i = 0; i < knots; ++i) {
+        const int octave = i / kTableIntervalsPerOctave;
+        const int j = i % kTableIntervalsPerOctave;
+        const double u =
+            std::ldexp(1.0 + static_cast<double>(j) / kTableIntervalsPerOctave, octave);
+        const Dual speed_squared(u, 1, 0);
+        using std::sqrt;
+        const Dual m = morrison_cd_times_re(Dual(reynolds_per_speed_ * sqrt(speed_squared)));
+        (*table)[2 * static_cast<std::size_t>(i)] = m.value();
+        (*table)[2 * static_cast<std::size_t>(i) + 1] = m.derivatives()[0];
       }
       morrison_table_ = std::move(table);
       break;

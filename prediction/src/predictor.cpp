@@ -186,7 +186,9 @@ double extremum_fraction(const StepInterpolant& step, const Eigen::Vector3d& nor
 }
 
 template <typename Accel>
-PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
+// flatten: inline the acceleration (and the dual-number Jacobian) into the stepping loop:
+// paper_euler_1s 3.4 -> 2.8 us, rk4_1s 114 -> 92 us, with covariance 2.2 -> 0.9 ms.
+[[gnu::flatten]] PredictStatus integrate(const IntegrationContext& context, const Accel& accel) {
   const FlightModel& model = context.model;
   const PredictorOptions& options = context.options;
   const BallState& state = context.state;

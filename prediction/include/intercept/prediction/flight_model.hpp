@@ -19,13 +19,16 @@
 //
 // Speed: with Morrison drag, plain `double` evaluations at speeds in
 // [1, 64) m/s read Cd(Re) Re / 24 from a cubic Hermite table of the exact
-// correlation (knots every 1/32 m/s, relative error < 4e-10, checked by the
-// tests); other speeds and every other scalar type evaluate Eq. 2 directly.
+// correlation over |v|^2 (64 intervals per octave, no square root; relative
+// error < 4e-10, checked by the tests); other speeds and every other scalar
+// type evaluate Eq. 2 directly.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <type_traits>
 #include <vector>
@@ -85,15 +88,17 @@ class FlightModel {
                                  const Vector3<T>& spin_world) const;
 
  private:
-  static constexpr double kTableMinSpeed = 1.0;        // [m/s]
-  static constexpr double kTableMaxSpeed = 64.0;       // [m/s]
-  static constexpr double kTableKnotsPerSpeed = 32.0;  // [s/m]
-  /// Cd(Re) Re / 24 at `speed` from the table; precondition: speed in [kTableMinSpeed,
-  /// kTableMaxSpeed).
-  double tabulated_morrison(double speed) const;
+  // Table of Cd Re / 24 over u = |v|^2 in [1, 4096) m^2/s^2 (1 to 64 m/s): 12
+  // octaves of u, 64 cubic Hermite intervals each, indexed by the bits of u (no sqrt).
+  static constexpr int kTableOctaves = 12;
+  static constexpr int kTableIntervalsPerOctave = 64;  // = 2^6: the top 6 mantissa bits
+  static constexpr double kTableMinSpeedSquared = 1.0;
+  static constexpr double kTableMaxSpeedSquared = 4096.0;  // 2^kTableOctaves
+  /// Cd(Re) Re / 24 at |v|^2 = u from the table; precondition: u in [1, 4096).
+  double tabulated_morrison(double speed_squared) const;
 
   Options options_;
-  // Interleaved (value, d/ds) of Cd Re / 24 at the knots s_i = i / kTableKnotsPerSpeed.
+  // Interleaved (value, d/du) of Cd Re / 24 at u_i = 2^e (1 + j / 64), i = 64 e + j.
   std::shared_ptr<const std::vector<double>> morrison_table_;
   double drag_area_factor_ = 0.0;
   double reynolds_per_speed_ = 0.0;
@@ -111,25 +116,30 @@ T FlightModel::drag_times_speed(const T& speed_squared) const {
     // sqrt, whose derivative is undefined at 0: keeps Jets finite and da/dv right.
     return T(options_.drag.kind == DragModel::Kind::kMorrison ? stokes_factor_ : 0.0);
   }
-  const T speed = sqrt(speed_squared);
   if (options_.drag.kind == DragModel::Kind::kMorrison) {
     // k |v| = (rho A / 2m) Cd(Re) |v| = (rho A / 2m) (24 nu / D) [Cd Re / 24]
     if constexpr (std::is_same_v<T, double>) {
-      if (speed >= kTableMinSpeed && speed < kTableMaxSpeed) {
-        return stokes_factor_ * tabulated_morrison(speed);
+      if (speed_squared >= kTableMinSpeedSquared && speed_squared < kTableMaxSpeedSquared) {
+        return stokes_factor_ * tabulated_morrison(speed_squared);
       }
     }
-    return stokes_factor_ * morrison_cd_times_re(T(reynolds_per_speed_ * speed));
+    return stokes_factor_ * morrison_cd_times_re(T(reynolds_per_speed_ * sqrt(speed_squared)));
   }
+  const T speed = sqrt(speed_squared);
   return constant_k_ * speed;
 }
 
-inline double FlightModel::tabulated_morrison(double speed) const {
-  const double x = speed * kTableKnotsPerSpeed;
-  const auto i = static_cast<std::size_t>(x);
-  const double t = x - static_cast<double>(i);
-  const double* knot = morrison_table_->data() + 2 * i;  // m_i, dm_i, m_i+1, dm_i+1
-  const double h = 1.0 / kTableKnotsPerSpeed;
+inline double FlightModel::tabulated_morrison(double speed_squared) const {
+  // u = 2^e (1 + f), f in [0, 1): e from the exponent bits, the interval j from the
+  // top 6 mantissa bits, the position t in it from the remaining 46.
+  const auto bits = std::bit_cast<std::uint64_t>(speed_squared);
+  const auto e = static_cast<int>(bits >> 52) - 1023;
+  const std::uint64_t mantissa = bits & ((std::uint64_t{1} << 52) - 1);
+  const auto j = static_cast<int>(mantissa >> 46);
+  const double t = static_cast<double>(mantissa & ((std::uint64_t{1} << 46) - 1)) * 0x1p-46;
+  // Interval width 2^e / 64 = 2^(e - 6), built from its exponent bits.
+  const double h = std::bit_cast<double>(static_cast<std::uint64_t>(e - 6 + 1023) << 52);
+  const double* knot = morrison_table_->data() + 2 * (kTableIntervalsPerOctave * e + j);
   const double t2 = t * t;
   const double t3 = t2 * t;
   return (2 * t3 - 3 * t2 + 1) * knot[0] + (t3 - 2 * t2 + t) * h * knot[1] +
