@@ -42,28 +42,16 @@ class PaperQueueEstimator final : public Estimator {
 
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
-    switch (clock_.admit(measurement, gap_reset_s_)) {
-      case detail::Admission::kNotFinite:
-        result.status = UpdateStatus::kNotFinite;
-        return result;
-      case detail::Admission::kStale:
-        result.status = UpdateStatus::kStale;
-        return result;
-      case detail::Admission::kGapRestart:
-        clear_queue();
-        push(measurement);
-        result.status = UpdateStatus::kReset;
-        return result;
-      case detail::Admission::kFirst:
-        clear_queue();
-        push(measurement);
-        result.status = UpdateStatus::kInitializing;
-        return result;
-      case detail::Admission::kContinue:
-        push(measurement);
-        result.status = UpdateStatus::kAccepted;
-        return result;
+    if (const auto settled = detail::settle_admission(
+            clock_.admit(measurement, gap_reset_s_), measurement, [this](const Measurement& first) {
+              clear_queue();
+              push(first);
+            })) {
+      result.status = *settled;
+      return result;
     }
+    push(measurement);
+    result.status = UpdateStatus::kAccepted;
     return result;
   }
 

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "intercept/estimation/measurement.hpp"
 #include "intercept/prediction/integrator.hpp"
@@ -49,6 +50,29 @@ class MeasurementClock {
   bool started_ = false;
   double last_t_s_ = 0.0;
 };
+
+/// The status `admission` ends an update with, or nullopt to go on (kContinue).
+/// kGapRestart and kFirst take the measurement as the first of a new track:
+/// `start_track(measurement)` is called before returning kReset / kInitializing.
+template <typename StartTrack>
+std::optional<UpdateStatus> settle_admission(Admission admission, const Measurement& measurement,
+                                             StartTrack&& start_track) {
+  switch (admission) {
+    case Admission::kNotFinite:
+      return UpdateStatus::kNotFinite;
+    case Admission::kStale:
+      return UpdateStatus::kStale;
+    case Admission::kGapRestart:
+      start_track(measurement);
+      return UpdateStatus::kReset;
+    case Admission::kFirst:
+      start_track(measurement);
+      return UpdateStatus::kInitializing;
+    case Admission::kContinue:
+      break;
+  }
+  return std::nullopt;
+}
 
 /// B <- S^-1 B for a 3x3 symmetric positive-definite S = L L^T given its lower
 /// Cholesky factor L: forward then back substitution per column (a solve, no

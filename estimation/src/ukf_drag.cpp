@@ -101,23 +101,11 @@ class UkfDragEstimator final : public Estimator {
 
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
-    switch (clock_.admit(measurement, gap_reset_s_)) {
-      case detail::Admission::kNotFinite:
-        result.status = UpdateStatus::kNotFinite;
-        return result;
-      case detail::Admission::kStale:
-        result.status = UpdateStatus::kStale;
-        return result;
-      case detail::Admission::kGapRestart:
-        start_track(measurement);
-        result.status = UpdateStatus::kReset;
-        return result;
-      case detail::Admission::kFirst:
-        start_track(measurement);
-        result.status = UpdateStatus::kInitializing;
-        return result;
-      case detail::Admission::kContinue:
-        break;
+    if (const auto settled =
+            detail::settle_admission(clock_.admit(measurement, gap_reset_s_), measurement,
+                                     [this](const Measurement& first) { start_track(first); })) {
+      result.status = *settled;
+      return result;
     }
     if (!initialised_) {
       result.status =
