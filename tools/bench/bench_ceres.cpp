@@ -18,6 +18,7 @@
 
 #include "intercept/estimation/estimator_registry.hpp"
 #include "intercept/prediction/predictor.hpp"
+#include "update_benchmark.hpp"
 
 namespace {
 
@@ -62,26 +63,7 @@ void BM_Update(benchmark::State& state, const std::string& estimator_name) {
   const std::size_t warm_frames = estimator_name == "smoother" ? 20 : 30;
   const std::vector<Measurement> stream = stream_for(estimator_name);
   const auto estimator = intercept::estimation::make_estimator(estimator_name, config);
-  const auto warm_up = [&] {
-    estimator->reset();
-    for (std::size_t i = 0; i < warm_frames; ++i) estimator->update(stream[i]);
-  };
-  warm_up();
-  std::size_t next = warm_frames;
-  std::int64_t accepted = 0;
-  for (auto _ : state) {
-    if (next == stream.size()) {
-      state.PauseTiming();
-      warm_up();
-      next = warm_frames;
-      state.ResumeTiming();
-    }
-    const intercept::estimation::UpdateResult result = estimator->update(stream[next++]);
-    benchmark::DoNotOptimize(result);
-    accepted += intercept::estimation::accepted(result.status) ? 1 : 0;
-  }
-  state.counters["accepted_fraction"] =
-      static_cast<double>(accepted) / static_cast<double>(state.iterations());
+  intercept::bench::time_updates(state, *estimator, stream, warm_frames);
 }
 
 [[maybe_unused]] const bool kRegistered = [] {

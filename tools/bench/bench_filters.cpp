@@ -17,6 +17,7 @@
 
 #include "intercept/estimation/estimator_registry.hpp"
 #include "intercept/prediction/predictor.hpp"
+#include "update_benchmark.hpp"
 
 namespace {
 
@@ -56,26 +57,7 @@ std::vector<Measurement> stream_for(const std::string& estimator_name) {
 void BM_Update(benchmark::State& state, const std::string& estimator_name) {
   const std::vector<Measurement> stream = stream_for(estimator_name);
   const auto estimator = intercept::estimation::make_estimator(estimator_name);
-  const auto warm_up = [&] {
-    estimator->reset();
-    for (std::size_t i = 0; i < kWarmup; ++i) estimator->update(stream[i]);
-  };
-  warm_up();
-  std::size_t next = kWarmup;
-  std::int64_t accepted = 0;
-  for (auto _ : state) {
-    if (next == stream.size()) {
-      state.PauseTiming();
-      warm_up();
-      next = kWarmup;
-      state.ResumeTiming();
-    }
-    const intercept::estimation::UpdateResult result = estimator->update(stream[next++]);
-    benchmark::DoNotOptimize(result);
-    accepted += intercept::estimation::accepted(result.status) ? 1 : 0;
-  }
-  state.counters["accepted_fraction"] =
-      static_cast<double>(accepted) / static_cast<double>(state.iterations());
+  intercept::bench::time_updates(state, *estimator, stream, kWarmup);
 }
 
 [[maybe_unused]] const bool kRegistered = [] {
