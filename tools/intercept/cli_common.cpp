@@ -50,6 +50,24 @@ void require_positive(double value, const std::string& flag) {
   }
 }
 
+void add_track_input_options(CLI::App* app, TrackInputArgs& args) {
+  app->add_option("--up", args.up, "Up axis of the files: z, or y (rotated: (x,y,z) -> (x,-z,y))")
+      ->check(CLI::IsMember({"z", "y"}))
+      ->capture_default_str();
+  app->add_option("--sigma", args.sigma,
+                  "Position sigma [m] per axis (measurement R) for files without sx,sy,sz")
+      ->capture_default_str();
+  app->add_option("--max-gap", args.max_gap, "A longer time gap [s] ends a segment")
+      ->capture_default_str();
+  app->add_flag("--skip-bad-rows", args.skip_bad_rows,
+                "Skip malformed rows (reported on stderr) instead of failing");
+}
+
+void validate_track_input(const TrackInputArgs& args) {
+  require_positive(args.sigma, "--sigma");
+  require_positive(args.max_gap, "--max-gap");
+}
+
 nlohmann::json to_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 nlohmann::json to_json(const Eigen::MatrixXd& m) {

@@ -10,6 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "intercept/estimation/evaluation.hpp"
+#include "intercept/estimation/segmentation.hpp"
+
 namespace intercept::cli {
 
 /// A subcommand: its CLI11 app (options bound) and what runs it. run() returns
@@ -32,6 +35,20 @@ Eigen::Vector3d parse_vector3(const std::string& text, const std::string& flag);
 
 /// Throws intercept::Error("<flag>: must be finite and > 0, got <value>") unless it is.
 void require_positive(double value, const std::string& flag);
+
+/// The options `fit` and `evaluate` share for reading and splitting track files.
+struct TrackInputArgs {
+  std::string up = "z";
+  /// Per-axis position sigma [m] for files without sx,sy,sz.
+  double sigma = estimation::EvaluationOptions{}.default_sigma_m;
+  /// A longer time gap [s] ends a segment.
+  double max_gap = estimation::SegmentationOptions{}.max_gap_s;
+  bool skip_bad_rows = false;
+};
+/// Adds --up, --sigma, --max-gap and --skip-bad-rows bound to `args`.
+void add_track_input_options(CLI::App* app, TrackInputArgs& args);
+/// Throws intercept::Error naming --sigma or --max-gap unless they are finite and > 0.
+void validate_track_input(const TrackInputArgs& args);
 
 nlohmann::json to_json(const Eigen::Vector3d& v);
 nlohmann::json to_json(const Eigen::MatrixXd& m);  ///< row-major nested arrays

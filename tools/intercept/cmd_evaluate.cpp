@@ -14,15 +14,11 @@
 namespace intercept::cli {
 namespace {
 
-struct EvaluateArgs {
+struct EvaluateArgs : TrackInputArgs {
   std::vector<std::string> tracks;
   std::string estimators;
   double observe = 0.0;
   double horizon = 0.0;
-  std::string up = "z";
-  double sigma = estimation::EvaluationOptions{}.default_sigma_m;
-  double max_gap = estimation::SegmentationOptions{}.max_gap_s;
-  bool skip_bad_rows = false;
   bool json = false;
 };
 
@@ -44,8 +40,7 @@ std::vector<std::string> parse_estimators(const std::string& text) {
 int run_evaluate(const EvaluateArgs& args) {
   require_positive(args.observe, "--observe");
   require_positive(args.horizon, "--horizon");
-  require_positive(args.sigma, "--sigma");
-  require_positive(args.max_gap, "--max-gap");
+  validate_track_input(args);
   const std::vector<std::string> names = parse_estimators(args.estimators);
   estimation::EstimatorConfig config;
   for (const std::string& name : names) {
@@ -136,16 +131,7 @@ Command add_evaluate_command(CLI::App& root) {
       ->required();
   app->add_option("--horizon", args->horizon, "Prediction horizon after the observation [s]")
       ->required();
-  app->add_option("--up", args->up, "Up axis of the files: z, or y (rotated: (x,y,z) -> (x,-z,y))")
-      ->check(CLI::IsMember({"z", "y"}))
-      ->capture_default_str();
-  app->add_option("--sigma", args->sigma,
-                  "Position sigma [m] per axis (measurement R) for files without sx,sy,sz")
-      ->capture_default_str();
-  app->add_option("--max-gap", args->max_gap, "A longer time gap [s] ends a segment")
-      ->capture_default_str();
-  app->add_flag("--skip-bad-rows", args->skip_bad_rows,
-                "Skip malformed rows (reported on stderr) instead of failing");
+  add_track_input_options(app, *args);
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_evaluate(*args); }};
 }

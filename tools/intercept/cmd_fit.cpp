@@ -14,19 +14,14 @@
 namespace intercept::cli {
 namespace {
 
-struct FitArgs {
+struct FitArgs : TrackInputArgs {
   std::string track;
   std::string model = "drag";
-  std::string up = "z";
-  double sigma = 0.002;
-  double max_gap = estimation::SegmentationOptions{}.max_gap_s;
-  bool skip_bad_rows = false;
   bool json = false;
 };
 
 int run_fit(const FitArgs& args) {
-  require_positive(args.sigma, "--sigma");
-  require_positive(args.max_gap, "--max-gap");
+  validate_track_input(args);
   estimation::ReadOptions read_options;
   read_options.up = estimation::parse_up_axis(args.up);
   read_options.skip_bad_rows = args.skip_bad_rows;
@@ -104,16 +99,7 @@ Command add_fit_command(CLI::App& root) {
   app->add_option("--model", args->model, "drag or drag-magnus")
       ->check(CLI::IsMember({"drag", "drag-magnus"}))
       ->capture_default_str();
-  app->add_option("--up", args->up, "Up axis of the file: z, or y (rotated: (x,y,z) -> (x,-z,y))")
-      ->check(CLI::IsMember({"z", "y"}))
-      ->capture_default_str();
-  app->add_option("--sigma", args->sigma,
-                  "Position sigma [m] per axis for files without sx,sy,sz columns")
-      ->capture_default_str();
-  app->add_option("--max-gap", args->max_gap, "A longer time gap [s] ends a segment")
-      ->capture_default_str();
-  app->add_flag("--skip-bad-rows", args->skip_bad_rows,
-                "Skip malformed rows (reported on stderr) instead of failing");
+  add_track_input_options(app, *args);
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_fit(*args); }};
 }
