@@ -29,31 +29,13 @@ std::vector<Measurement> stream_for(const std::string& estimator_name) {
   namespace prediction = intercept::prediction;
   prediction::FlightModel::Options truth;
   truth.drag = prediction::DragModel::direct_k(0.15);
-  prediction::PredictorOptions options;
-  options.dt_s = 1e-4;
-  options.stop = prediction::StopRule::horizon(1.0);
-  const prediction::Predictor predictor(prediction::FlightModel(truth), options);
   prediction::BallState start;
   start.p_world = Eigen::Vector3d(0.0, 0.0, 1.0);
   start.v_world = Eigen::Vector3d(6.0, 1.0, 5.0);
   if (estimator_name == "ceres-drag-magnus") {
     start.spin_world = 100.0 * Eigen::Vector3d(-1.0, 6.0, 0.0).normalized();
   }
-  const prediction::PredictedPath path = predictor.predict(start);
-
-  std::mt19937 rng(1);
-  std::normal_distribution<double> noise(0.0, 0.002);
-  std::vector<Measurement> stream;
-  for (int i = 0; i <= 200; ++i) {
-    const prediction::PathPoint truth_point = path.at(i / 200.0);
-    Measurement m;
-    m.t_s = truth_point.t_s;
-    const double nx = noise(rng), ny = noise(rng), nz = noise(rng);
-    m.p_world = truth_point.p_world + Eigen::Vector3d(nx, ny, nz);
-    m.R = Eigen::Matrix3d::Identity() * 0.002 * 0.002;
-    stream.push_back(m);
-  }
-  return stream;
+  return intercept::bench::noisy_stream(truth, start, 201);
 }
 
 void BM_Update(benchmark::State& state, const std::string& estimator_name) {
