@@ -23,9 +23,11 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_subdirectory(prediction)
-add_subdirectory(estimation)
+add_subdirectory(estimation)  # and estimation/detection
+add_subdirectory(planning)
+add_subdirectory(sim)
 set(INTERCEPT_HAS_ESTIMATION ON)
-set(INTERCEPT_HAS_DETECTION OFF)
+set(INTERCEPT_HAS_DETECTION ON)
 
 if(INTERCEPT_BUILD_TOOLS)
   find_package(CLI11 REQUIRED)

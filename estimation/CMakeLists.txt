@@ -17,3 +17,6 @@ target_link_libraries(intercept_estimation
   PUBLIC intercept::prediction
   PRIVATE Ceres::ceres)
 target_include_directories(intercept_estimation PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+
+# The detection target (the only one that sees PCL).
+add_subdirectory(detection)

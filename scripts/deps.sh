@@ -8,6 +8,7 @@ packages=(
   libeigen3-dev libceres-dev
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libpcl-dev
 )
 
 missing=()

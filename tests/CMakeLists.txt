@@ -32,6 +32,10 @@ endfunction()
 
 add_subdirectory(prediction)
 add_subdirectory(estimation)
+add_subdirectory(detection)
+add_subdirectory(planning)
+add_subdirectory(sim)
+# add_subdirectory(integration)  # issue 6 campaigns: enabled once they hold
 if(INTERCEPT_BUILD_TOOLS)
   add_subdirectory(cli)
 endif()

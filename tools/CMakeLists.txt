@@ -5,8 +5,12 @@ add_executable(intercept
   intercept/cmd_list.cpp
   intercept/cmd_predict.cpp
   intercept/cmd_fit.cpp
-  intercept/cmd_evaluate.cpp)
+  intercept/cmd_evaluate.cpp
+  intercept/cmd_detect.cpp
+  intercept/cmd_scenario.cpp
+  intercept/cmd_compare.cpp)
 target_link_libraries(intercept PRIVATE intercept::prediction intercept::estimation
+                                        intercept::detection intercept::planning intercept::sim
                                         CLI11::CLI11 nlohmann_json::nlohmann_json)
 intercept_target_warnings(intercept)
 install(TARGETS intercept RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -16,7 +20,11 @@ find_package(benchmark REQUIRED)
 add_executable(intercept_bench
   bench/bench_prediction.cpp
   bench/bench_filters.cpp
-  bench/bench_ceres.cpp)
+  bench/bench_ceres.cpp
+  bench/bench_detection.cpp
+  bench/bench_planning.cpp
+  bench/bench_episode.cpp)
 target_link_libraries(intercept_bench PRIVATE intercept::prediction intercept::estimation
+                                              intercept::detection intercept::planning intercept::sim
                                               benchmark::benchmark_main)
 intercept_target_warnings(intercept_bench)

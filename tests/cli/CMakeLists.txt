@@ -1,6 +1,8 @@
 # Command-line contract tests: run build/bin/intercept and check exit codes and output.
 intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp test_cli_tracks.cpp
-  LIBS intercept_test_tracks)
+  test_cli_detect.cpp
+  test_cli_campaign.cpp
+  LIBS intercept_test_tracks intercept::detection)
 target_compile_definitions(intercept_cli_tests PRIVATE
   INTERCEPT_CLI="$<TARGET_FILE:intercept>")
 add_dependencies(intercept_cli_tests intercept)

@@ -27,6 +27,10 @@ Command add_list_command(CLI::App& root);
 Command add_predict_command(CLI::App& root);
 Command add_fit_command(CLI::App& root);
 Command add_evaluate_command(CLI::App& root);
+Command add_detect_command(CLI::App& root);
+Command add_scenario_command(CLI::App& root);
+Command add_compare_command(CLI::App& root);
+Command add_merge_command(CLI::App& root);
 
 /// "X,Y,Z" with exactly `count` finite numbers; throws intercept::Error naming `flag`.
 std::vector<double> parse_numbers(const std::string& text, std::size_t count,

@@ -3,7 +3,9 @@
 #include <iostream>
 
 #include "cli_common.hpp"
-#include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/planning/planner.hpp"
+#include "intercept/sim/oracle_estimator.hpp"
+#include "intercept/sim/scenario.hpp"
 #include "intercept/prediction/error.hpp"
 
 namespace intercept::cli {
@@ -16,7 +18,9 @@ struct ListArgs {
 
 std::vector<std::pair<std::string, std::vector<std::string>>> catalogue() {
   return {
-      {"estimators", estimation::estimator_names()},
+      {"estimators", sim::episode_estimator_names()},
+      {"planners", planning::planner_names()},
+      {"scenarios", sim::scenario_names()},
       {"integrators", {"paper-euler", "rk4", "rk45"}},
       {"drag-models", {"morrison", "cd=V", "k=V"}},
   };
@@ -28,8 +32,9 @@ Command add_list_command(CLI::App& root) {
   auto args = std::make_shared<ListArgs>();
   CLI::App* app = root.add_subcommand(
       "list",
-      "List the names other commands accept, one per line: without KIND the estimators "
-      "(planners and scenarios will follow); KIND = estimators, integrators or drag-models");
+      "List the names other commands accept, one per line: without KIND the estimators, "
+      "planners and scenarios; KIND = estimators, planners, scenarios, integrators or "
+      "drag-models (oracle is an estimator of simulated episodes only)");
   app->add_option("kind", args->kind, "Only this kind, one name per line");
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() {
@@ -56,7 +61,7 @@ Command add_list_command(CLI::App& root) {
             }
             if (!found && !args->kind.empty()) {
               throw Error("list: unknown kind '" + args->kind +
-                          "' (expected estimators, integrators or drag-models)");
+                          "' (expected estimators, planners, scenarios, integrators or drag-models)");
             }
             return 0;
           }};

@@ -20,6 +20,10 @@ int main(int argc, char** argv) {
       intercept::cli::add_predict_command(app),
       intercept::cli::add_fit_command(app),
       intercept::cli::add_evaluate_command(app),
+      intercept::cli::add_detect_command(app),
+      intercept::cli::add_scenario_command(app),
+      intercept::cli::add_compare_command(app),
+      intercept::cli::add_merge_command(app),
   };
   try {
     app.parse(argc, argv);

@@ -1,0 +1,113 @@
+#include "intercept/detection/pcd_io.hpp"
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/console/print.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+
+#include <filesystem>
+#include <sstream>
+
+#include "intercept/detection/pcl_cloud.hpp"
+#include "intercept/prediction/error.hpp"
+
+namespace intercept::detection {
+namespace {
+
+// Silences PCL's console while reading or writing (its messages would precede
+// our one-line error); restores the previous level.
+class QuietPcl {
+ public:
+  QuietPcl() : level_(pcl::console::getVerbosityLevel()) {
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  }
+  ~QuietPcl() { pcl::console::setVerbosityLevel(level_); }
+  QuietPcl(const QuietPcl&) = delete;
+  QuietPcl& operator=(const QuietPcl&) = delete;
+
+ private:
+  pcl::console::VERBOSITY_LEVEL level_;
+};
+
+[[noreturn]] void fail(const std::string& path, const std::string& what) {
+  throw Error(path + ": " + what);
+}
+
+bool has_field(const pcl::PCLPointCloud2& blob, const char* name) {
+  for (const auto& field : blob.fields) {
+    if (field.name == name) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+ColoredCloud read_pcd(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) fail(path, "no such file");
+  const QuietPcl quiet;
+  pcl::PCDReader reader;
+  pcl::PCLPointCloud2 blob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0;
+  // PCL 1.13's read() crashes on a file without fields (readHeader accepts any text), so the
+  // header is checked first.
+  int data_type = 0;
+  unsigned int data_index = 0;
+  int status = -1;
+  try {
+    status = reader.readHeader(path, blob, origin, orientation, version, data_type, data_index);
+  } catch (const std::exception& e) {
+    fail(path, std::string("not a readable PCD file: ") + e.what());
+  }
+  if (status < 0 || blob.fields.empty() || data_index == 0) {
+    fail(path, "not a PCD file (no valid header with FIELDS and DATA)");
+  }
+  for (const char* name : {"x", "y", "z"}) {
+    if (!has_field(blob, name)) fail(path, std::string("no '") + name + "' field");
+  }
+  if (!has_field(blob, "rgb") && !has_field(blob, "rgba")) fail(path, "no 'rgb' or 'rgba' field");
+  if (static_cast<std::size_t>(blob.width) * blob.height == 0) return {};
+  try {
+    status = reader.read(path, blob, origin, orientation, version);
+  } catch (const std::exception& e) {
+    fail(path, std::string("not a readable PCD file: ") + e.what());
+  }
+  if (status < 0) fail(path, "not a readable PCD file (bad header, or truncated data)");
+  const std::size_t expected = static_cast<std::size_t>(blob.width) * blob.height;
+  if (blob.point_step == 0 || blob.data.size() < expected * blob.point_step) {
+    std::ostringstream msg;
+    msg << "truncated PCD data: " << blob.data.size() / std::max<std::size_t>(blob.point_step, 1)
+        << " of " << expected << " points";
+    fail(path, msg.str());
+  }
+  pcl::PointCloud<pcl::PointXYZRGB> cloud;
+  pcl::fromPCLPointCloud2(blob, cloud);
+  return from_pcl(cloud);
+}
+
+void write_pcd(const std::string& path, const ColoredCloud& cloud, PcdFormat format) {
+  const pcl::PointCloud<pcl::PointXYZRGB> pcl_cloud = to_pcl(cloud);
+  const QuietPcl quiet;
+  pcl::PCDWriter writer;
+  int status = 0;
+  try {
+    switch (format) {
+      case PcdFormat::kAscii:
+        status = writer.writeASCII(path, pcl_cloud, 9);
+        break;
+      case PcdFormat::kBinary:
+        status = writer.writeBinary(path, pcl_cloud);
+        break;
+      case PcdFormat::kBinaryCompressed:
+        status = writer.writeBinaryCompressed(path, pcl_cloud);
+        break;
+    }
+  } catch (const std::exception& e) {
+    fail(path, std::string("cannot write PCD: ") + e.what());
+  }
+  if (status != 0) fail(path, "cannot write PCD");
+}
+
+}  // namespace intercept::detection

@@ -1,0 +1,112 @@
+#pragma once
+// PlannerConfig: the settings every planner of the registry reads (each uses
+// the fields that concern it). make_planner(name, config) validates it.
+//
+// Frames: world ENU, z up. Units SI.
+
+#include <Eigen/Core>
+
+#include <optional>
+
+#include "intercept/planning/reachability.hpp"
+
+namespace intercept::planning {
+
+/// How a planner fills the setpoint's feed-forward (v_world, a_world).
+///
+/// The sim's PX4-style controller runs v_sp = K_p (p_sp - p) + v_ff and
+/// a_sp = K_v (v_sp - v) + ... + a_ff. Its position loop alone is slow (K_p
+/// 0.95 1/s: measured in the sim, a 1 m step settles within 0.1 m after 3.3 s), too
+/// slow for a 1 s throw.
+///
+/// Both feed-forward modes follow a reference: a bang-coast-bang profile (the
+/// reachability model without latency, accelerations scaled by
+/// feedforward_acceleration_scale) from the reference's own state to the target,
+/// replanned at every call. Replanning from the measured state instead would be a
+/// bang-bang controller at the camera rate and limit-cycles around the target; the
+/// reference restarts from the measured state only when they drift apart
+/// (feedforward_resync_m, _m_s) or after reset(). It is sampled at
+/// feedforward_lookahead_s for (p_c, v_c) and feedforward_acceleration_lead_s for a_c.
+enum class Feedforward {
+  /// Zero feed-forward: a plain position setpoint (the paper's planners).
+  kNone,
+  /// v_ff = v_c, a_ff = a_c. The position term comes on top, so the UAV flies
+  /// faster than the reference and overshoots the target.
+  kProfile,
+  /// v_ff = v_c + K_p (p_c - p_sp) + K_fp (p_c - p), a_ff = a_c + K_fv (v_c - v):
+  /// the controller's v_sp becomes v_c + (K_p + K_fp) (p_c - p), i.e. it tracks the
+  /// reference as a PX4 trajectory setpoint (p_c, v_c, a_c) would, with extra
+  /// feedback, while p_sp stays the target (at the end of the reference p_c = p_sp,
+  /// v_c = 0: a position hold with the extra gain).
+  kTracking,
+};
+
+/// A plane n . p = offset_m (n need not be unit; it is normalised).
+struct PlaneConstraint {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitX();
+  double offset_m = 0.0;
+};
+
+struct PlannerConfig {
+  ReachabilityOptions reach;
+  /// A predicted point is reachable if reach time <= (ball time - now) - margin_s [s].
+  double margin_s = 0.1;
+  /// Candidate points and cat-mouse targets stay within [min, max] height (z) [m].
+  double min_height_m = 0.5;
+  double max_height_m = 10.0;
+  /// The predicted path is sampled (PredictedPath::at) every sample_dt_s from now to its end [s].
+  double sample_dt_s = 0.005;
+  /// At most this many samples per plan (longer paths are cut at the far end).
+  int max_samples = 4000;
+  /// cat-mouse-yaw: yaw towards the ball when |image x offset| exceeds this
+  /// fraction of the half width (0.5: halfway to the edge), in (0, 1].
+  double yaw_image_threshold = 0.5;
+  /// Below this horizontal distance to the ball the yaw is kept (its bearing is ill-defined) [m].
+  double min_yaw_distance_m = 0.3;
+  /// Empty: the planner's own default (cat-mouse and cat-mouse-yaw kNone, the paper's
+  /// plain position setpoint; shortest and fastest kTracking).
+  std::optional<Feedforward> feedforward;
+  /// Where the feed-forward samples the reference's position and velocity (p_c, v_c),
+  /// from now [s]: about one camera frame, since the setpoint is held that long.
+  double feedforward_lookahead_s = 0.033;
+  /// ... and its acceleration (a_c) [s]: ahead by the UAV's tilt lag (its acceleration
+  /// follows the command ~0.15 s late in the sim), so that it starts braking in time.
+  double feedforward_acceleration_lead_s = 0.15;
+  /// kTracking's own feedback gains K_fp, K_fv on the reference [1/s], on top of the
+  /// controller's (MPC_XY_P 0.95, MPC_XY_VEL_P_ACC 1.8, which alone leave the lagging
+  /// UAV short of the target).
+  double feedforward_position_gain = 2.0;
+  double feedforward_velocity_gain = 2.0;
+  /// The reference's accelerations are the UavLimits' times this, in (0, 1]: headroom
+  /// for the feedback (at 1 the braking saturates and the UAV overshoots).
+  double feedforward_acceleration_scale = 0.8;
+  // Measured in the sim (PX4-style cascade at 1 kHz, plan at 30 Hz) with these
+  // defaults: the UAV is within 0.15 m of a rest-to-rest target, and stays there,
+  // 0.07-0.3 s before the reachability model's time (0.1 s latency) for 0.5-5 m
+  // horizontal moves, 1 m up or down, and starts moving sideways, away or towards;
+  // 0.3 s after it at 8 m.
+  /// The reference restarts from the measured state when it is this far from it [m], [m/s].
+  double feedforward_resync_m = 2.0;
+  double feedforward_resync_m_s = 4.0;
+  /// The controller's position gains for Feedforward::kTracking [1/s] (MPC_XY_P, MPC_Z_P).
+  double controller_xy_p = 0.95;
+  double controller_z_p = 1.0;
+  /// shortest/fastest: once the ball is due at the current target within commit_s,
+  /// the target is no longer re-chosen, only moved to the new path's point nearest
+  /// to it (the latency the reach model charges on every replan would otherwise
+  /// make the UAV's own spot "unreachable" in the last moments and the choice jump) [s].
+  /// 0 disables.
+  double commit_s = 0.5;
+  /// shortest/fastest: only points of the predicted path on this plane (its
+  /// crossings) are candidates, and every setpoint (hold points and feed-forward
+  /// included) is projected onto it, so the UAV stays in the plane (scenario `plane`).
+  std::optional<PlaneConstraint> plane;
+  /// shortest/fastest: with no reachable point, fly to the least-late one (the
+  /// smallest reach time minus ball time) instead of holding. Off: hold (the brief's rule).
+  bool best_effort_when_unreachable = false;
+
+  /// Throws intercept::Error naming the first invalid field and its value.
+  void validate() const;
+};
+
+}  // namespace intercept::planning

@@ -1,0 +1,124 @@
+#pragma once
+// ReachabilityModel: the minimum time for the UAV, from its current position
+// and velocity, to come to rest at a point, under UavLimits. The planners
+// keep a predicted ball point only if this time is no later than the ball's.
+//
+// Model kBangCoastBang (the default): the time-optimal 1-D "bang-coast-bang"
+// profile (full acceleration, coast at the speed limit if reached, full
+// braking) with the initial velocity taken into account, per axis group:
+//  * horizontal: a 2-D problem split into the along-track axis (from the UAV
+//    to the point) and the cross-track axis. The cross-track velocity v_c must
+//    be nulled and its drift undone: rest at 0 from (0, v_c) takes
+//    (1 + sqrt 2) |v_c| / a_c. The acceleration budget |a_xy| <= a is split
+//    once, a_c^2 + a_l^2 = a^2, so both axes finish by T; the smallest such T
+//    is found by bisection (min_time) or tested directly (can_reach). A fixed
+//    split is an upper bound on the true 2-D optimum (conservative); with no
+//    cross-track velocity it is exact.
+//  * vertical: its own 1-D profile with the asymmetric limits (3 m/s up,
+//    1.5 m/s down, 4 m/s^2 up, 3 m/s^2 down).
+//  The reach time is max(horizontal, vertical) after a response latency
+//  during which the UAV coasts at its current velocity:
+//    T = L + max(T_xy, T_z)  from  p + v L.
+//  Check (NOTES.md, rest to rest, one axis): T = 2 sqrt(d / a) if d <= v^2 / a,
+//  else d / v + v / a.
+// Model kPaperConstantSpeed: the seed paper's fastest-path model, a constant
+// 5 m/s in any direction with no acceleration limit and no latency:
+//    T = |d| / 5.
+//
+// The profile also gives the planner a feed-forward: the velocity and
+// acceleration the time-optimal motion wants at any time from now.
+//
+// Frames: world ENU, z up. Units SI. Every call is allocation-free and never
+// throws; non-finite input gives a non-finite time (can_reach: false).
+
+#include <Eigen/Core>
+
+#include "intercept/planning/uav_limits.hpp"
+
+namespace intercept::planning {
+
+enum class ReachModelKind { kBangCoastBang, kPaperConstantSpeed };
+
+struct ReachabilityOptions {
+  ReachModelKind kind = ReachModelKind::kBangCoastBang;
+  UavLimits limits;
+  /// kPaperConstantSpeed: the UAV's constant speed [m/s] (the paper's 5 m/s).
+  double paper_speed_m_s = 5.0;
+  /// Throws intercept::Error naming the first invalid field and its value.
+  void validate() const;
+};
+
+/// Limits of one axis: speeds and accelerations towards + and - (all > 0).
+struct AxisLimits {
+  double speed_positive = 0.0;
+  double speed_negative = 0.0;
+  double acceleration_positive = 0.0;
+  double acceleration_negative = 0.0;
+};
+
+/// A 1-D profile from velocity v0: acceleration a1 for t1, coast for t2 (a = 0),
+/// acceleration a3 for t3, then at rest. Displacement counted from the start.
+struct AxisProfile {
+  double v0 = 0.0;
+  double a1 = 0.0, t1 = 0.0;
+  double t2 = 0.0;
+  double a3 = 0.0, t3 = 0.0;
+
+  double duration() const { return t1 + t2 + t3; }
+  /// Displacement, velocity and acceleration t [s] after the start (t <= 0:
+  /// the start; after the end: at rest where it ended).
+  void sample(double t, double* x, double* v, double* a) const;
+};
+
+/// The time-optimal rest-at-the-end profile over `distance` from velocity v0
+/// under `limits` (both signs of distance and v0; a start faster than the
+/// speed limit brakes down to it). Never throws.
+AxisProfile time_optimal_profile(double distance, double v0, const AxisLimits& limits);
+
+/// A planned motion from the UAV's state to a point; sample(t) is the state t
+/// seconds from now (coasting for the latency, then the profile).
+struct ReachProfile {
+  /// Total time to rest at the point, latency included [s]; +inf/NaN if unusable.
+  double time_s = 0.0;
+  double latency_s = 0.0;
+  ReachModelKind kind = ReachModelKind::kBangCoastBang;
+  Eigen::Vector3d p_start_world = Eigen::Vector3d::Zero();  ///< where the latency ends
+  Eigen::Vector3d v_start_world = Eigen::Vector3d::Zero();
+  Eigen::Vector2d along_xy = Eigen::Vector2d::UnitX();  ///< unit, towards the point
+  Eigen::Vector2d cross_xy = Eigen::Vector2d::UnitY();  ///< unit, along_xy turned +90 deg
+  AxisProfile along, cross, vertical;
+  /// kPaperConstantSpeed: the constant velocity until time_s.
+  Eigen::Vector3d v_constant_world = Eigen::Vector3d::Zero();
+
+  /// Position, velocity and acceleration t [s] from now (any pointer may be null).
+  void sample(double t, Eigen::Vector3d* p_world, Eigen::Vector3d* v_world,
+              Eigen::Vector3d* a_world) const;
+};
+
+class ReachabilityModel {
+ public:
+  /// Bang-coast-bang with PX4's Iris defaults.
+  ReachabilityModel();
+  /// Throws intercept::Error if the options are invalid.
+  explicit ReachabilityModel(const ReachabilityOptions& options);
+
+  const ReachabilityOptions& options() const { return options_; }
+
+  /// Minimum time [s] from (p_from, v_from) to rest at p_to, latency included.
+  double min_time(const Eigen::Vector3d& p_from, const Eigen::Vector3d& v_from,
+                  const Eigen::Vector3d& p_to) const;
+  /// min_time(...) <= time_available_s, tested without the bisection (the cheap
+  /// test planners run on every candidate point); false for non-finite input.
+  bool can_reach(const Eigen::Vector3d& p_from, const Eigen::Vector3d& v_from,
+                 const Eigen::Vector3d& p_to, double time_available_s) const;
+  /// The time-optimal motion itself (time_s == min_time(...)).
+  ReachProfile profile(const Eigen::Vector3d& p_from, const Eigen::Vector3d& v_from,
+                       const Eigen::Vector3d& p_to) const;
+
+ private:
+  ReachabilityOptions options_;
+  AxisLimits vertical_;
+  double a_xy_ = 0.0;
+};
+
+}  // namespace intercept::planning

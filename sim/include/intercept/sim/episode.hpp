@@ -1,0 +1,186 @@
+#pragma once
+// One closed-loop episode: a ball flies, the UAV's body-mounted depth camera
+// sees it, an estimator (by registry name, or "oracle") tracks it, the
+// predictor extrapolates it, a planner picks a setpoint, the PX4-style
+// controller flies the quadrotor there; until the ball is caught, lands, or
+// the episode times out.
+//
+// Clock: a fixed physics step (default 1 ms) advances ball and quadrotor; the
+// controller runs every step; camera frame k is captured at the first
+// physics tick at or after k / rate_hz (so frames jitter by < 1 step, as a
+// real camera's do against a 1 kHz loop) and delivered `latency_s` later
+// (rounded to ticks). At delivery: detection -> world-frame measurement (with
+// the odometry pose at capture) -> estimator update -> prediction -> plan.
+// Every random draw comes from streams split off the episode's seed, so one
+// seed gives the same log, byte for byte, and different seeds differ.
+//
+// Frames: world ENU (z up), body FLU, camera optical (x right, y down, z
+// forward). Caught: the ball's centre within catch_radius_m of the UAV's
+// centre (0.2 m, as in the seed paper's own code), tested every physics step.
+// Landed: the ball's centre reaches ground_height + radius.
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <iosfwd>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "intercept/detection/detector.hpp"
+#include "intercept/estimation/estimator_config.hpp"
+#include "intercept/estimation/measurement.hpp"
+#include "intercept/planning/planner.hpp"
+#include "intercept/prediction/predictor.hpp"
+#include "intercept/sim/ball.hpp"
+#include "intercept/sim/controller.hpp"
+#include "intercept/sim/depth_camera.hpp"
+#include "intercept/sim/odometry.hpp"
+#include "intercept/sim/quadrotor.hpp"
+
+namespace intercept::sim {
+
+/// How the ball moves: a free flight (gravity, drag, Magnus), held still
+/// (the paper's scenario A), or at a constant velocity (a ball carried across
+/// the view, scenario B/C).
+enum class BallMotion { kFree, kHeld, kConstantVelocity };
+
+struct EpisodeConfig {
+  std::uint64_t seed = 1;
+  double physics_dt_s = 1e-3;
+  double timeout_s = 4.0;
+  double catch_radius_m = 0.2;
+
+  // The ball: truth model (Cd 0.50 by default, not the estimators' Morrison), launch, motion.
+  BallTruthOptions ball_truth;
+  BallLaunch ball_launch;
+  BallMotion ball_motion = BallMotion::kFree;
+
+  // The UAV: Iris, PX4 defaults, starting at rest (hovering) at this pose.
+  QuadrotorParams quadrotor = QuadrotorParams::iris();
+  ControllerParams controller = ControllerParams::px4_defaults();
+  Eigen::Vector3d uav_start_world = Eigen::Vector3d(0.0, 0.0, 2.0);
+  double uav_start_yaw_rad = 0.0;
+
+  // Sensing: camera (mode rendered or measurement), scene, detection, odometry.
+  DepthCameraOptions camera;
+  Scene scene;  ///< ground and walls; its ball is set from the truth every frame
+  detection::DetectorOptions detector;  ///< its depth noise is taken from the camera's
+  /// What the estimator is given: the bias-corrected ball centre (default) or the paper's plain
+  /// cap centroid. In measurement mode the centre is the cap centroid minus its expected bias
+  /// (CapMeasurement::expected_centroid_camera - the true centre), i.e. an ideal bias correction.
+  detection::DetectionPoint measurement_point = detection::DetectionPoint::kCenter;
+  /// Withhold detections of a ball cut by the image border from the estimator: their centre is
+  /// biased towards the visible part (13 mm seen at 1 m), enough to spoil a velocity estimate.
+  bool reject_clipped_detections = true;
+  OdometryOptions odometry;
+
+  // Estimation and prediction.
+  std::string estimator = "ekf-drag-k";
+  estimation::EstimatorConfig estimator_config;
+  /// The predictor's model (the estimators' assumption: Morrison drag by default).
+  prediction::FlightModel::Options predictor_model;
+  /// Adaptive rk45 to the ground by default: a 1 s path in ~5 us (rk4 at 1 ms
+  /// takes ~90 us, too slow to replan at 30 Hz inside a fast Monte Carlo).
+  prediction::PredictorOptions predictor = default_predictor_options();
+
+  /// Propagate the estimate's covariance along the predicted path. The planners use only the
+  /// mean, and propagation costs ~1 us per step, 5x the prediction itself: off by default.
+  bool predict_covariance = false;
+
+  /// Keep the per-frame log (EpisodeResult::log); off for campaigns that need only summaries.
+  bool record_log = true;
+
+  static prediction::PredictorOptions default_predictor_options();
+  /// Throws intercept::Error naming the first invalid field (every sub-config included).
+  void validate() const;
+};
+
+enum class EpisodeOutcome {
+  kCaught,      ///< ball centre within the catch radius of the UAV centre
+  kBallLanded,  ///< the ball reached the ground first
+  kTimeout,     ///< neither before timeout_s
+  kFault        ///< the simulation left the finite range (reported, not thrown)
+};
+const char* to_string(EpisodeOutcome outcome);
+
+/// One camera frame, as delivered (NaN where something is absent).
+struct FrameRecord {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  int frame = 0;
+  double t_capture_s = 0.0;
+  double t_delivered_s = 0.0;
+  // Truth at capture.
+  Eigen::Vector3d ball_p_world = Eigen::Vector3d::Constant(kNaN);
+  Eigen::Vector3d ball_v_world = Eigen::Vector3d::Constant(kNaN);
+  // Detection (world frame, through the odometry pose).
+  bool detected = false;
+  Eigen::Vector3d detection_p_world = Eigen::Vector3d::Constant(kNaN);
+  int detection_points = 0;
+  bool clipped = false;  ///< the ball touched the image border (withheld if so configured)
+  Eigen::Vector2d detection_pixel = Eigen::Vector2d::Constant(kNaN);  ///< (u, v) [px]
+  estimation::UpdateStatus update_status = estimation::UpdateStatus::kNotFinite;
+  // Estimate after the update.
+  bool has_estimate = false;
+  Eigen::Vector3d estimate_p_world = Eigen::Vector3d::Constant(kNaN);
+  Eigen::Vector3d estimate_v_world = Eigen::Vector3d::Constant(kNaN);
+  // Prediction from that estimate: where its path ends (the predictor's stop rule).
+  bool has_prediction = false;
+  double predicted_end_t_s = kNaN;
+  Eigen::Vector3d predicted_end_world = Eigen::Vector3d::Constant(kNaN);
+  // UAV (truth) at delivery and the setpoint the planner gave.
+  Eigen::Vector3d uav_p_world = Eigen::Vector3d::Constant(kNaN);
+  Eigen::Vector3d uav_v_world = Eigen::Vector3d::Constant(kNaN);
+  double uav_yaw_rad = kNaN;
+  double uav_tilt_rad = kNaN;
+  planning::Setpoint setpoint;
+};
+
+struct EpisodeSummary {
+  EpisodeOutcome outcome = EpisodeOutcome::kTimeout;
+  bool intercepted = false;
+  /// Closest approach of the ball's centre to the UAV's centre [m].
+  double miss_distance_m = std::numeric_limits<double>::infinity();
+  /// From launch to the catch [s]; NaN when not caught.
+  double time_to_intercept_s = std::numeric_limits<double>::quiet_NaN();
+  /// Error of the last prediction made before the end, at the end time:
+  /// |path(t_end) - p_true(t_end)| [m]; NaN when there was no prediction.
+  double final_prediction_error_m = std::numeric_limits<double>::quiet_NaN();
+  double t_end_s = 0.0;
+  int frames = 0;            ///< camera frames delivered
+  int detections = 0;        ///< of those, with the ball detected
+  int accepted_updates = 0;  ///< measurements the estimator took in
+  std::string fault;         ///< what went wrong, for kFault
+};
+
+struct EpisodeResult {
+  EpisodeSummary summary;
+  std::vector<FrameRecord> log;  ///< empty unless record_log
+};
+
+/// Runs one episode; reusable (keeps its buffers between runs). Throws
+/// intercept::Error only for an invalid config or an unknown estimator name;
+/// everything that goes wrong inside the episode is reported in the summary.
+class EpisodeRunner {
+ public:
+  EpisodeRunner();
+  ~EpisodeRunner();
+  EpisodeRunner(const EpisodeRunner&) = delete;
+  EpisodeRunner& operator=(const EpisodeRunner&) = delete;
+
+  EpisodeResult run(const EpisodeConfig& config, planning::Planner& planner);
+
+ private:
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
+};
+
+/// The log as CSV, one row per frame, every number with 17 significant digits
+/// (so equal logs give equal bytes); the header row names the columns.
+void write_log_csv(std::ostream& out, const std::vector<FrameRecord>& log);
+
+/// Convenience: one run with a fresh runner.
+EpisodeResult run_episode(const EpisodeConfig& config, planning::Planner& planner);
+
+}  // namespace intercept::sim

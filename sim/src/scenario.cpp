@@ -1,0 +1,221 @@
+// Scenario definitions. The `throw` distribution (documented here and in README):
+//   aim point    the UAV start (0, 0, 2) + (U(-0.4, 0.4), U(-0.8, 0.8), U(-0.3, 0.3)) m
+//   flight time  T ~ U(0.8, 1.2) s from release to the aim point
+//   release      at horizontal distance R ~ U(5, 7) m from the aim point, bearing
+//                phi ~ U(-25, 25) deg off the UAV's +x axis, height U(0.8, 1.6) m
+//   spin         each component U(-30, 30) rad/s (some Magnus, as real throws have)
+//   velocity     solved so that the truth model (Cd 0.50, with the spin) passes the aim
+//                point at T (Newton on a shooting residual, 1 ms rk4, to < 1 mm)
+// Every such throw passes within 0.9 m of the UAV's start, in view of its forward camera
+// for the first ~0.7 s, and the UAV can reach it in time under its PX4 limits.
+
+#include "intercept/sim/scenario.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <utility>
+
+#include "intercept/prediction/error.hpp"
+#include "intercept/prediction/predictor.hpp"
+#include "intercept/sim/random.hpp"
+
+namespace intercept::sim {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+// Scenario geometry draws use their own stream, apart from the episode's sensor streams.
+constexpr std::uint64_t kGeometryStream = 0x5ce7a210ULL;
+
+const Eigen::Vector3d kUavStart(0.0, 0.0, 2.0);
+
+// The truth model's position at time T after release from p0 with v0 (1 ms rk4, as in the sim).
+Eigen::Vector3d fly(const BallTruthOptions& truth, const Eigen::Vector3d& p0,
+                    const Eigen::Vector3d& v0, const Eigen::Vector3d& spin, double T) {
+  BallTruth ball(truth);
+  ball.launch({0.0, p0, v0, spin});
+  const auto steps = static_cast<int>(std::llround(T / 1e-3));
+  for (int i = 0; i < steps; ++i) ball.step(1e-3);
+  return ball.p_world();
+}
+
+// The release velocity that puts the truth-model ball at `aim` after T seconds.
+Eigen::Vector3d solve_throw(const BallTruthOptions& truth, const Eigen::Vector3d& p0,
+                            const Eigen::Vector3d& aim, const Eigen::Vector3d& spin, double T) {
+  // Vacuum guess, then Newton with a finite-difference Jacobian.
+  Eigen::Vector3d v = (aim - p0) / T;
+  v.z() += 0.5 * truth.model.air.gravity_m_s2 * T;
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    const Eigen::Vector3d residual = fly(truth, p0, v, spin, T) - aim;
+    if (residual.norm() < 1e-4) break;
+    Eigen::Matrix3d J;
+    for (int i = 0; i < 3; ++i) {
+      Eigen::Vector3d dv = Eigen::Vector3d::Zero();
+      dv[i] = 1e-4;
+      J.col(i) = (fly(truth, p0, v + dv, spin, T) - aim - residual) / 1e-4;
+    }
+    v -= J.partialPivLu().solve(residual);
+  }
+  return v;
+}
+
+EpisodeConfig base_episode(std::uint64_t seed) {
+  EpisodeConfig config;
+  config.seed = seed;
+  config.uav_start_world = kUavStart;
+  config.uav_start_yaw_rad = 0.0;
+  config.estimator = default_estimator();
+  return config;
+}
+
+// Built by construction, not assignment of literals (GCC 12's -Wrestrict false positive).
+Scenario base_scenario(std::string name, std::string description, std::string paper_claim,
+                       std::uint64_t seed) {
+  return Scenario{std::move(name), std::move(description), std::move(paper_claim),
+                  base_episode(seed), std::string(), planning::PlannerConfig{}};
+}
+
+Scenario scenario_a(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("A",
+                             "ball held still 3 m ahead in the centre of the view; cat-mouse",
+                             "intercepted, once the UAV's acceleration is lowered so the tilt keeps the ball in view", seed);
+  s.episode.ball_motion = BallMotion::kHeld;
+  s.episode.ball_launch.p_world =
+      Eigen::Vector3d(3.0 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3),
+                      2.0 + rng.uniform(-0.2, 0.2));
+  s.episode.timeout_s = 10.0;
+  // The paper's remedy: less acceleration, less tilt, the ball stays in view.
+  s.episode.controller.acc_hor_max_m_s2 = 2.0;
+  s.planner.reach.limits.max_horizontal_acceleration_m_s2 = 2.0;
+  s.default_planner = std::string("cat-mouse");
+  return s;
+}
+
+// B and C: one ball carried across the view from right to left at constant velocity.
+void crossing_ball(Scenario& s, Rng& rng) {
+  s.episode.ball_motion = BallMotion::kConstantVelocity;
+  s.episode.ball_launch.p_world =
+      Eigen::Vector3d(3.5 + rng.uniform(-0.2, 0.2), -1.0 + rng.uniform(-0.2, 0.2),
+                      2.0 + rng.uniform(-0.1, 0.1));
+  s.episode.ball_launch.v_world = Eigen::Vector3d(0.0, 1.2 + rng.uniform(-0.1, 0.1), 0.0);
+  s.episode.timeout_s = 10.0;
+  // The paper's remedy of scenario A for the whole Cat & Mouse family: less tilt.
+  s.episode.controller.acc_hor_max_m_s2 = 2.0;
+  s.planner.reach.limits.max_horizontal_acceleration_m_s2 = 2.0;
+}
+
+Scenario scenario_b(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("B",
+                             "ball carried across the view at ~1.2 m/s; cat-mouse without yaw",
+                             "fails: the ball crosses out of the camera's view as the UAV closes in", seed);
+  crossing_ball(s, rng);
+  s.default_planner = std::string("cat-mouse");
+  return s;
+}
+
+Scenario scenario_c(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("C",
+                             "the ball of B; cat-mouse-yaw keeps it in view",
+                             "intercepted reliably", seed);
+  crossing_ball(s, rng);
+  s.default_planner = std::string("cat-mouse-yaw");
+  return s;
+}
+
+// A throw from `release` through `aim` in T seconds (truth model), with the scenario's jitter.
+void thrown_ball(Scenario& s, const Eigen::Vector3d& release, const Eigen::Vector3d& aim,
+                 const Eigen::Vector3d& spin, double T) {
+  s.episode.ball_motion = BallMotion::kFree;
+  s.episode.ball_launch.p_world = release;
+  s.episode.ball_launch.spin_world = spin;
+  s.episode.ball_launch.v_world = solve_throw(s.episode.ball_truth, release, aim, spin, T);
+  s.episode.timeout_s = T + 2.0;
+}
+
+Eigen::Vector3d jitter(Rng& rng, double xy, double z) {
+  return Eigen::Vector3d(rng.uniform(-xy, xy), rng.uniform(-xy, xy), rng.uniform(-z, z));
+}
+
+Scenario scenario_d(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("D",
+                             "ball thrown from 6 m to pass 0.6 m beside the UAV; shortest",
+                             "intercepted; final prediction error about 0.7 m", seed);
+  const Eigen::Vector3d release = Eigen::Vector3d(6.0, 0.5, 1.2) + jitter(rng, 0.2, 0.1);
+  const Eigen::Vector3d aim = kUavStart + Eigen::Vector3d(0.0, -0.6, 0.0) + jitter(rng, 0.1, 0.1);
+  thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.0 + rng.uniform(-0.05, 0.05));
+  s.default_planner = std::string("shortest");
+  return s;
+}
+
+Scenario scenario_e(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("E",
+                             "ball thrown across in front of the UAV (from its right, 1.5 m ahead) so the earliest "
+      "reachable point is not the nearest; fastest",
+                             "intercepted, with sporadic near misses", seed);
+  const Eigen::Vector3d release = Eigen::Vector3d(5.5, -3.0, 1.2) + jitter(rng, 0.2, 0.1);
+  const Eigen::Vector3d aim = Eigen::Vector3d(1.2, 0.8, 1.9) + jitter(rng, 0.1, 0.1);
+  thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.1 + rng.uniform(-0.05, 0.05));
+  s.default_planner = std::string("fastest");
+  return s;
+}
+
+Scenario scenario_plane(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("plane",
+                             "the paper's 2-D test: the UAV moves only in its plane x = 0; the ball is thrown "
+      "through it ~0.7 m off the UAV; the predictor stops at the plane; fastest",
+                             "crossing point predicted within 0.5 m; intercepted every time", seed);
+  const Eigen::Vector3d release = Eigen::Vector3d(6.0, 1.0, 1.2) + jitter(rng, 0.2, 0.1);
+  const Eigen::Vector3d aim =
+      Eigen::Vector3d(0.0, -0.5 + rng.uniform(-0.2, 0.2), 2.3 + rng.uniform(-0.2, 0.2));
+  thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.0 + rng.uniform(-0.05, 0.05));
+  s.episode.predictor.stop = prediction::StopRule::plane(Eigen::Vector3d::UnitX(), 0.0);
+  s.planner.plane = planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.0};
+  // The reach model is conservative: when no crossing point is provably reachable, fly to the
+  // least-late one rather than hold (the paper's UAV always went for the crossing).
+  s.planner.best_effort_when_unreachable = true;
+  s.default_planner = std::string("fastest");
+  return s;
+}
+
+Scenario scenario_throw(std::uint64_t seed, Rng& rng) {
+  Scenario s = base_scenario("throw",
+                             "a random interceptable throw (distribution in README); fastest",
+                             "(not in the paper)", seed);
+  const Eigen::Vector3d aim =
+      kUavStart + Eigen::Vector3d(rng.uniform(-0.4, 0.4), rng.uniform(-0.8, 0.8),
+                                  rng.uniform(-0.3, 0.3));
+  const double T = rng.uniform(0.8, 1.2);
+  const double range = rng.uniform(5.0, 7.0);
+  const double bearing = rng.uniform(-25.0, 25.0) * kDeg;
+  const Eigen::Vector3d release(aim.x() + range * std::cos(bearing),
+                                aim.y() + range * std::sin(bearing), rng.uniform(0.8, 1.6));
+  const Eigen::Vector3d spin(rng.uniform(-30.0, 30.0), rng.uniform(-30.0, 30.0),
+                             rng.uniform(-30.0, 30.0));
+  thrown_ball(s, release, aim, spin, T);
+  s.planner.best_effort_when_unreachable = true;
+  s.default_planner = std::string("fastest");
+  return s;
+}
+
+}  // namespace
+
+std::vector<std::string> scenario_names() { return {"A", "B", "C", "D", "E", "plane", "throw"}; }
+
+std::string default_estimator() { return "ekf-drag-k"; }
+
+Scenario make_scenario(const std::string& name, std::uint64_t seed) {
+  Rng rng = Rng(seed).split(kGeometryStream);
+  if (name == "A") return scenario_a(seed, rng);
+  if (name == "B") return scenario_b(seed, rng);
+  if (name == "C") return scenario_c(seed, rng);
+  if (name == "D") return scenario_d(seed, rng);
+  if (name == "E") return scenario_e(seed, rng);
+  if (name == "plane") return scenario_plane(seed, rng);
+  if (name == "throw") return scenario_throw(seed, rng);
+  std::ostringstream message;
+  message << "unknown scenario '" << name << "'; known scenarios:";
+  for (const auto& known : scenario_names()) message << ' ' << known;
+  throw Error(message.str());
+}
+
+}  // namespace intercept::sim

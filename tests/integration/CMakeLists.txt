@@ -1,0 +1,4 @@
+# Closed-loop scenario campaigns over the sim (the paper's table, accuracy, estimator ranking).
+intercept_add_test_suite(intercept_integration_tests SOURCES
+  test_scenarios.cpp
+  LIBS intercept::sim)

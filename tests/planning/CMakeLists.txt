@@ -1,0 +1,5 @@
+intercept_add_test_suite(intercept_planning_tests SOURCES
+  test_reachability.cpp
+  test_planners.cpp
+  allocation_counter.cpp
+  LIBS intercept::planning)

@@ -1,0 +1,79 @@
+// Planner benchmarks: one plan() on a 1000-point predicted path (rk4 at 1 ms over
+// 1 s of a throw towards the UAV), the planner's steady state (replanning every frame).
+//   BM_Plan/<planner>              the ball is reachable (shortest scans every sample)
+//   BM_Plan/<planner>/unreachable  the same throw 6 m to the side: nothing is reachable,
+//                                  every sample is tested (fastest's worst case)
+//   BM_Plan/<planner>/plane        with PlannerConfig::plane (scenario `plane`)
+
+#include <benchmark/benchmark.h>
+
+#include <string>
+
+#include "intercept/planning/planner.hpp"
+#include "intercept/prediction/predictor.hpp"
+
+namespace {
+
+using intercept::planning::PlannerConfig;
+using intercept::planning::PlannerInput;
+using intercept::planning::Setpoint;
+namespace prediction = intercept::prediction;
+
+enum class Variant { kReachable, kUnreachable, kPlane };
+
+void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) {
+  prediction::PredictorOptions options;
+  options.integrator = prediction::IntegratorKind::kRk4;
+  options.dt_s = 1e-3;
+  options.stop = prediction::StopRule::horizon(1.0);
+  const prediction::Predictor predictor(prediction::FlightModel(), options);
+  prediction::BallState ball;
+  ball.t_s = 10.0;
+  ball.p_world = Eigen::Vector3d(6.0, 0.5, 1.2);
+  ball.v_world = Eigen::Vector3d(-6.5, -0.3, 5.5);
+  if (variant == Variant::kUnreachable) ball.p_world.y() += 6.0;
+  prediction::PredictedPath path;
+  predictor.predict(ball, path);
+
+  PlannerConfig config;
+  if (variant == Variant::kPlane) {
+    config.plane = intercept::planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.5};
+  }
+  const auto planner = intercept::planning::make_planner(name, config);
+  Setpoint hold;
+  hold.p_world = Eigen::Vector3d(0.0, 0.0, 2.0);
+  planner->reset(hold);
+  PlannerInput input;
+  input.t_s = ball.t_s + 0.03;
+  input.uav.p_world = hold.p_world;
+  input.ball = &ball;
+  input.path = &path;
+  input.latest_detection_world = ball.p_world;
+  input.latest_detection_t_s = ball.t_s;
+  intercept::planning::ImageObservation image;
+  image.offset_normalized = Eigen::Vector2d(0.7, 0.1);
+  input.image = image;
+  for (auto _ : bench) {
+    const Setpoint setpoint = planner->plan(input);
+    benchmark::DoNotOptimize(setpoint.p_world.data());
+  }
+  bench.counters["path_points"] = static_cast<double>(path.points.size());
+}
+
+const bool registered = [] {
+  for (const auto& name : intercept::planning::planner_names()) {
+    benchmark::RegisterBenchmark(("BM_Plan/" + name).c_str(), BM_Plan, name, Variant::kReachable)
+        ->Unit(benchmark::kMicrosecond);
+  }
+  for (const char* name : {"shortest", "fastest"}) {
+    benchmark::RegisterBenchmark((std::string("BM_Plan/") + name + "/unreachable").c_str(), BM_Plan,
+                                 std::string(name), Variant::kUnreachable)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark((std::string("BM_Plan/") + name + "/plane").c_str(), BM_Plan,
+                                 std::string(name), Variant::kPlane)
+        ->Unit(benchmark::kMicrosecond);
+  }
+  return true;
+}();
+
+}  // namespace
