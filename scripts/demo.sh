@@ -1,14 +1,27 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the main job: predict where a
-# default throw lands.
+# Installs what is missing, builds, and runs the main job: the seed paper's
+# scenarios A-E and its 2-D `plane` test, closed loop in intercept's own sim
+# (rendered 640x480 depth clouds, PCL-free detection, ekf-drag-k, the paper's
+# planner per scenario), 20 seeds each, next to what the paper reports.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/deps.sh"
 "$root/scripts/build.sh"
+bin="$root/build/bin/intercept"
 
 echo
-echo "== intercept predict: a ball thrown from (0, 0, 2) m at (4, 0, 3) m/s, paper's ball, Morrison drag, rk4 =="
-"$root/build/bin/intercept" predict --position 0,0,2 --velocity 4,0,3
+echo "== one episode: scenario D, seed 1 (log in build/demo/D/log.csv) =="
+"$bin" scenario D --seed 1 --out "$root/build/demo/D"
 echo
-echo "== the same throw with the paper's Euler update (Eq. 6, dt 10 ms) =="
-"$root/build/bin/intercept" predict --position 0,0,2 --velocity 4,0,3 --integrator paper-euler --dt 0.01
+echo "== scenarios A-E and plane, 20 seeds each, rendered camera =="
+"$bin" compare --scenarios A,B,C,D,E,plane --estimators ekf-drag-k --trials 20 --mode rendered
+cat <<'CLAIMS'
+
+What the seed paper reports (Gazebo + PX4, one run each):
+  A  intercepted (after lowering the UAV's acceleration so the tilt keeps the ball in view)
+  B  fails: the ball crosses out of the camera's view as the UAV closes in
+  C  intercepted reliably (the UAV yaws to keep the ball in view)
+  D  intercepted; final prediction error about 0.7 m
+  E  intercepted, with sporadic near misses
+  plane  crossing point predicted within 0.5 m; intercepted every time
+CLAIMS

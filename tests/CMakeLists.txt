@@ -35,7 +35,7 @@ add_subdirectory(estimation)
 add_subdirectory(detection)
 add_subdirectory(planning)
 add_subdirectory(sim)
-# add_subdirectory(integration)  # issue 6 campaigns: enabled once they hold
+add_subdirectory(integration)
 if(INTERCEPT_BUILD_TOOLS)
   add_subdirectory(cli)
 endif()

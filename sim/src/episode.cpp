@@ -59,7 +59,7 @@ bool finite_state(const QuadrotorState& s) {
 prediction::PredictorOptions EpisodeConfig::default_predictor_options() {
   prediction::PredictorOptions options;
   options.integrator = prediction::IntegratorKind::kRk45;
-  options.rk45_tolerance = 1e-7;
+  options.rk45_tolerance = 1e-6;  // ~1e-5 m over a 1 s path: far below the estimate's error
   options.dt_s = 0.01;
   options.max_horizon_s = 5.0;
   options.stop = prediction::StopRule::ground(0.0);
@@ -71,6 +71,7 @@ void EpisodeConfig::validate() const {
           "physics_dt_s", physics_dt_s, "in (0, 0.0025] s");
   require(std::isfinite(timeout_s) && timeout_s > 0.0 && timeout_s <= 600.0, "timeout_s",
           timeout_s, "in (0, 600] s");
+  require(carry_duration_s >= 0.0, "carry_duration_s", carry_duration_s, ">= 0");
   require(std::isfinite(catch_radius_m) && catch_radius_m > 0.0, "catch_radius_m", catch_radius_m,
           "finite and > 0");
   require(uav_start_world.allFinite(), "uav_start_world", uav_start_world.norm(), "finite");
@@ -225,9 +226,13 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
     if (frame.detected) {
       summary.detections += 1;
       record.detection_p_world = frame.measurement.p_world;
-      const estimation::UpdateResult update = estimator->update(frame.measurement);
-      record.update_status = update.status;
-      if (estimation::accepted(update.status)) summary.accepted_updates += 1;
+      // A clipped ball still tells the planner where to look; only the estimator is spared it.
+      record.withheld = frame.clipped && config.reject_clipped_detections;
+      if (!record.withheld) {
+        const estimation::UpdateResult update = estimator->update(frame.measurement);
+        record.update_status = update.status;
+        if (estimation::accepted(update.status)) summary.accepted_updates += 1;
+      }
       latest_detection = frame.measurement.p_world;
       latest_detection_t = frame.t_capture_s;
       planning::ImageObservation image;
@@ -305,7 +310,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
         camera.render(scene, T_world_camera, camera_rng, buffers.cloud);
         const detection::Detection detection = detector.detect(buffers.cloud);
         frame.clipped = detection.found() && detection.touches_border;
-        if (detection.found() && !(frame.clipped && config.reject_clipped_detections)) {
+        if (detection.found()) {
           const auto measurement = detection::to_world_measurement(
               detection, T_world_camera_reported, t, config.measurement_point);
           if (measurement) {
@@ -320,8 +325,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
       } else {
         const CapMeasurement cap = camera.measure(scene, T_world_camera, camera_rng);
         frame.clipped = cap.status == CapStatus::kClipped && cap.pixel_count > 0;
-        if (cap.visible() && cap.pixel_count > 0 &&
-            !(frame.clipped && config.reject_clipped_detections)) {
+        if (cap.visible() && cap.pixel_count > 0) {
           Eigen::Vector3d p_camera = cap.centroid_camera;
           if (config.measurement_point == detection::DetectionPoint::kCenter) {
             p_camera += cap.center_camera - cap.expected_centroid_camera;
@@ -363,10 +367,12 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
         break;
       case BallMotion::kHeld:
         break;
-      case BallMotion::kConstantVelocity:
-        ball_p = config.ball_launch.p_world +
-                 config.ball_launch.v_world * (static_cast<double>(tick + 1) * dt);
+      case BallMotion::kConstantVelocity: {
+        const double carried = std::min(static_cast<double>(tick + 1) * dt, config.carry_duration_s);
+        ball_p = config.ball_launch.p_world + config.ball_launch.v_world * carried;
+        if (static_cast<double>(tick + 1) * dt >= config.carry_duration_s) ball_v.setZero();
         break;
+      }
     }
     const double t_next = t0 + static_cast<double>(tick + 1) * dt;
 
@@ -428,7 +434,9 @@ void write_log_csv(std::ostream& out, const std::vector<FrameRecord>& log) {
     vec(r.detection_p_world);
     out << ',' << r.detection_points;
     vec(r.detection_pixel);
-    out << ',' << (r.detected ? estimation::to_string(r.update_status) : "none") << ','
+    out << ','
+        << (!r.detected ? "none" : r.withheld ? "withheld" : estimation::to_string(r.update_status))
+        << ','
         << (r.has_estimate ? 1 : 0);
     vec(r.estimate_p_world);
     vec(r.estimate_v_world);

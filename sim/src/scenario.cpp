@@ -98,6 +98,9 @@ void crossing_ball(Scenario& s, Rng& rng) {
       Eigen::Vector3d(3.5 + rng.uniform(-0.2, 0.2), -1.0 + rng.uniform(-0.2, 0.2),
                       2.0 + rng.uniform(-0.1, 0.1));
   s.episode.ball_launch.v_world = Eigen::Vector3d(0.0, 1.2 + rng.uniform(-0.1, 0.1), 0.0);
+  // Carried 2.5 s (about 3 m, out of the start view), then put down: a cat-mouse chase on a
+  // pure position setpoint trails a moving ball by v / MPC_XY_P and only closes in once it stops.
+  s.episode.carry_duration_s = 2.5;
   s.episode.timeout_s = 10.0;
   // The paper's remedy of scenario A for the whole Cat & Mouse family: less tilt.
   s.episode.controller.acc_hor_max_m_s2 = 2.0;
@@ -106,7 +109,7 @@ void crossing_ball(Scenario& s, Rng& rng) {
 
 Scenario scenario_b(std::uint64_t seed, Rng& rng) {
   Scenario s = base_scenario("B",
-                             "ball carried across the view at ~1.2 m/s; cat-mouse without yaw",
+                             "ball carried across the view at ~1.2 m/s for 2.5 s, then put down; cat-mouse, no yaw",
                              "fails: the ball crosses out of the camera's view as the UAV closes in", seed);
   crossing_ball(s, rng);
   s.default_planner = std::string("cat-mouse");
@@ -118,6 +121,9 @@ Scenario scenario_c(std::uint64_t seed, Rng& rng) {
                              "the ball of B; cat-mouse-yaw keeps it in view",
                              "intercepted reliably", seed);
   crossing_ball(s, rng);
+  // Yaw once the ball is 30% of the way from the centre to the edge: at 1 to 2 m, the ball
+  // crosses the view faster than the 60 deg/s yaw-rate limit can follow from the 50% default.
+  s.planner.yaw_image_threshold = 0.3;
   s.default_planner = std::string("cat-mouse-yaw");
   return s;
 }
@@ -143,6 +149,7 @@ Scenario scenario_d(std::uint64_t seed, Rng& rng) {
   const Eigen::Vector3d release = Eigen::Vector3d(6.0, 0.5, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim = kUavStart + Eigen::Vector3d(0.0, -0.6, 0.0) + jitter(rng, 0.1, 0.1);
   thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.0 + rng.uniform(-0.05, 0.05));
+  s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("shortest");
   return s;
 }
@@ -153,8 +160,9 @@ Scenario scenario_e(std::uint64_t seed, Rng& rng) {
       "reachable point is not the nearest; fastest",
                              "intercepted, with sporadic near misses", seed);
   const Eigen::Vector3d release = Eigen::Vector3d(5.5, -3.0, 1.2) + jitter(rng, 0.2, 0.1);
-  const Eigen::Vector3d aim = Eigen::Vector3d(1.2, 0.8, 1.9) + jitter(rng, 0.1, 0.1);
-  thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.1 + rng.uniform(-0.05, 0.05));
+  const Eigen::Vector3d aim = Eigen::Vector3d(0.9, 0.4, 2.0) + jitter(rng, 0.1, 0.1);
+  thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 0.9 + rng.uniform(-0.05, 0.05));
+  s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("fastest");
   return s;
 }

@@ -179,6 +179,42 @@ TEST(Detector, EmptyAndAllNaNCloudsAreNotFoundWithoutNaN) {
   expect_all_zero(orange_nan);
 }
 
+TEST(Detector, DegenerateCloudsGiveFiniteResults) {
+  // Every pixel orange and at one point (touches the border: kAuto tries the sphere fit,
+  // whose information matrix is singular here): found, finite, covariance positive
+  // semi-definite. And a flat orange wall filling the image.
+  ColoredCloud cloud;
+  cloud.resize(64, 48);
+  for (ColoredPoint& p : cloud.points) {
+    p.x = 0.1f;
+    p.y = 0.2f;
+    p.z = 1.0f;
+    p.r = 255;
+    p.g = 100;
+    p.b = 40;
+  }
+  ColoredCloud wall = cloud;
+  for (std::size_t i = 0; i < wall.points.size(); ++i) {
+    wall.points[i].x = 0.001f * static_cast<float>(i % 64) - 0.03f;
+    wall.points[i].y = 0.001f * static_cast<float>(i / 64) - 0.02f;
+  }
+  for (const ColoredCloud* c : {&cloud, &wall}) {
+    for (const CenterMethod method :
+         {CenterMethod::kAuto, CenterMethod::kRayShift, CenterMethod::kSphereFit}) {
+      DetectorOptions options;
+      options.center = method;
+      const Detection d = Detector(options).detect(*c);
+      ASSERT_TRUE(d.found());
+      EXPECT_TRUE(d.center_camera.allFinite());
+      EXPECT_TRUE(d.covariance_camera.allFinite());
+      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(d.covariance_camera)
+                    .eigenvalues()
+                    .minCoeff(),
+                0.0);
+    }
+  }
+}
+
 TEST(Detector, NaNPointsInsideTheBallAreSkipped) {
   // GIVEN a rendered ball at 1 m, and the same cloud with every other ball point NaN
   sim::DepthCamera camera;

@@ -4,8 +4,8 @@
 // without copying or reinterpreting a cloud. A Point needs float x, y, z and
 // std::uint8_t r, g, b members. The maths is documented in detector.hpp.
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -63,8 +63,9 @@ struct RgbRule {
     }
   }
   /// A cheap first test on one channel that most background pixels fail.
-  bool maybe(std::uint8_t r, std::uint8_t, std::uint8_t) const {
-    return static_cast<std::uint8_t>(r - lo[0]) <= span[0];
+  template <typename Point>
+  bool maybe(const Point& p) const {
+    return static_cast<std::uint8_t>(p.r - lo[0]) <= span[0];
   }
   bool operator()(std::uint8_t r, std::uint8_t g, std::uint8_t b) const {
     const bool in_r = static_cast<std::uint8_t>(r - lo[0]) <= span[0];
@@ -82,9 +83,10 @@ struct HsvRule {
       : t(&threshold),
         value_lo(static_cast<int>(std::ceil(threshold.value_min * 255.0 - 1e-9))),
         value_hi(static_cast<int>(std::floor(threshold.value_max * 255.0 + 1e-9))) {}
-  bool maybe(std::uint8_t r, std::uint8_t g, std::uint8_t b) const {
-    const int high = std::max(std::max(r, g), b);
-    const int low = std::min(std::min(r, g), b);
+  template <typename Point>
+  bool maybe(const Point& p) const {
+    const int high = std::max(std::max(p.r, p.g), p.b);
+    const int low = std::min(std::min(p.r, p.g), p.b);
     return (high >= value_lo) & (high <= value_hi) & (high != low);
   }
   bool operator()(std::uint8_t r, std::uint8_t g, std::uint8_t b) const {
@@ -97,7 +99,7 @@ void collect(const Point* __restrict points, std::size_t count, const Rule rule,
              std::vector<Candidate>& out) {
   for (std::size_t i = 0; i < count; ++i) {
     const Point& p = points[i];
-    if (rule.maybe(p.r, p.g, p.b)) [[unlikely]] {
+    if (rule.maybe(p)) [[unlikely]] {
       if (rule(p.r, p.g, p.b) && std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
           p.z > 0.0f) {
         out.push_back({p.x, p.y, p.z, static_cast<std::uint32_t>(i)});
@@ -225,18 +227,28 @@ inline Center sphere_fit(const std::vector<Candidate>& cluster, const DetectorOp
       H += w * J * J.transpose();
       g += w * J * (t - t_model);
     }
-    const Eigen::Vector3d step = H.ldlt().solve(g);
+    // H is the fit's information matrix; a cluster that does not pin the centre down in
+    // all three directions (all rays alike, a flat patch) keeps the ray shift.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(H);
+    const Eigen::Vector3d lambda = eigen.eigenvalues();
+    if (eigen.info() != Eigen::Success || !(lambda(0) > 1e-9 * lambda(2))) return start;
+    const Eigen::Matrix3d& V = eigen.eigenvectors();
+    const Eigen::Vector3d step = V * (V.transpose() * g).cwiseQuotient(lambda);
     if (!step.allFinite()) return start;
     c += step;
     if (step.norm() < 1e-7) break;
   }
-  if (!c.allFinite() || (c - start.center).norm() > r) return start;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(H);
+  const Eigen::Vector3d lambda = eigen.eigenvalues();
+  if (!c.allFinite() || (c - start.center).norm() > r || eigen.info() != Eigen::Success ||
+      !(lambda(0) > 1e-9 * lambda(2))) {
+    return start;
+  }
   Center out;
   out.center = c;
   out.range = c.norm();
-  out.covariance = H.ldlt().solve(Eigen::Matrix3d::Identity());
-  if (!out.covariance.allFinite()) return start;
-  out.covariance = 0.5 * (out.covariance + out.covariance.transpose());
+  out.covariance =
+      eigen.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eigen.eigenvectors().transpose();
   return out;
 }
 
@@ -335,6 +347,12 @@ struct DetectorCore {
                              core::range_sigma(options.depth_noise, center.center) < r;
     if (options.center == CenterMethod::kSphereFit || fit_for_cut) {
       center = core::sphere_fit(*cluster, options, center);
+    }
+    if (!center.center.allFinite() || !center.covariance.allFinite()) {
+      // Not seen on physical clouds; kept so that a found detection is never NaN.
+      center.center = centroid + (2.0 * r / 3.0) * centroid.normalized();
+      center.range = center.center.norm();
+      center.covariance = r * r * Eigen::Matrix3d::Identity();
     }
     result.center_camera = center.center;
     result.covariance_camera = center.covariance;

@@ -56,6 +56,8 @@ struct EpisodeConfig {
   BallTruthOptions ball_truth;
   BallLaunch ball_launch;
   BallMotion ball_motion = BallMotion::kFree;
+  /// kConstantVelocity: the ball moves for this long, then stays where it is [s].
+  double carry_duration_s = std::numeric_limits<double>::infinity();
 
   // The UAV: Iris, PX4 defaults, starting at rest (hovering) at this pose.
   QuadrotorParams quadrotor = QuadrotorParams::iris();
@@ -71,8 +73,9 @@ struct EpisodeConfig {
   /// cap centroid. In measurement mode the centre is the cap centroid minus its expected bias
   /// (CapMeasurement::expected_centroid_camera - the true centre), i.e. an ideal bias correction.
   detection::DetectionPoint measurement_point = detection::DetectionPoint::kCenter;
-  /// Withhold detections of a ball cut by the image border from the estimator: their centre is
-  /// biased towards the visible part (13 mm seen at 1 m), enough to spoil a velocity estimate.
+  /// Withhold detections of a ball cut by the image border from the estimator (the planner still
+  /// gets them): their centre is biased towards the visible part (13 mm seen at 1 m), enough to
+  /// spoil a velocity estimate.
   bool reject_clipped_detections = true;
   OdometryOptions odometry;
 
@@ -118,7 +121,8 @@ struct FrameRecord {
   bool detected = false;
   Eigen::Vector3d detection_p_world = Eigen::Vector3d::Constant(kNaN);
   int detection_points = 0;
-  bool clipped = false;  ///< the ball touched the image border (withheld if so configured)
+  bool clipped = false;   ///< the ball touched the image border
+  bool withheld = false;  ///< clipped and kept from the estimator (reject_clipped_detections)
   Eigen::Vector2d detection_pixel = Eigen::Vector2d::Constant(kNaN);  ///< (u, v) [px]
   estimation::UpdateStatus update_status = estimation::UpdateStatus::kNotFinite;
   // Estimate after the update.

@@ -4,7 +4,7 @@
 //   A      ball held still 3 m ahead, centred in the view; cat-mouse. The UAV's
 //          horizontal acceleration is lowered to 2 m/s^2, the paper's own remedy
 //          for losing the ball by tilting.
-//   B      ball carried across the view at constant velocity; cat-mouse (no yaw):
+//   B      ball carried across the view (2.5 s at ~1.2 m/s, then put down); cat-mouse (no yaw):
 //          the ball leaves the view as the UAV closes in (the paper's failure).
 //   C      the same ball; cat-mouse-yaw: the UAV yaws to keep it in view.
 //   D      a ball thrown towards the UAV's side; shortest (nearest reachable point).

@@ -21,18 +21,18 @@
 //  4. centroid_camera: the plain centroid of the kept points (the paper's).
 //  5. center_camera, from the cluster (before the fringe cut, whose bias
 //     depends on the noise), CenterMethod::
-//     kRayShift (default): the shift along the viewing ray of a sphere of
-//       known radius r. Direction c = normalize(sum of the points' unit rays
-//       u_i) (depth noise is along the rays, so c is noise-free). Range D by
+//     kRayShift: the shift along the viewing ray of a sphere of known
+//       radius r. Direction c = normalize(sum_i w_i u_i) of the points' unit
+//       rays u_i (depth noise is along the rays, so c is noise-free). Range D by
 //       fixed-point iteration of the exact near-surface intersection of each
 //       point's ray, t_i = D cos(th_i) - sqrt(r^2 - D^2 sin^2(th_i)), solved
 //       for D and averaged:
 //         D = mean_i [ (t_i + sqrt(r^2 - D^2 sin^2(th_i))) / cos(th_i) ],
 //       t_i = |p_i|, th_i = angle(u_i, c). The shift is r/2..2r/3 along the
 //       ray for a full cap but the estimate stays unbiased for any subset of
-//       the cap (fringe cut, holes, shading). The mean ray weights each pixel
-//       by its solid angle, cos^3 of its angle off the optical axis, so a
-//       ball off the image centre is not pulled outwards.
+//       the cap (fringe cut, holes, shading). The weight w_i = cos^3 of the
+//       ray's angle off the optical axis (the pixel's solid angle), so a ball
+//       off the image centre is not pulled outwards.
 //     kSphereFit: Gauss-Newton least-squares fit of the centre of a sphere of
 //       known radius to the measured ranges along the pixel rays (the depth
 //       noise's direction), weighted by the depth-noise model, started from
@@ -51,15 +51,21 @@
 //                 (the coupling of D into the sqrt term, about 4 r / 3 D);
 //       across:   (D / f_px)^2 (1 / (12 sqrt(pi n)) + q / (4 pi)): the pixel
 //                 grid's discretisation of the mean ray of the n pixels in a
-//                 disc (fitted to a lattice Monte Carlo over random sub-pixel
-//                 offsets, within about 30% for radii 2..30 px), plus the
-//                 random loss of a fraction q = pixel_dropout of the ball's
-//                 pixels (f_px from the depth-noise model).
+//                 disc (a fit to a lattice Monte Carlo over random sub-pixel
+//                 offsets; the true value swings by up to 2x with the disc's
+//                 radius), plus the random loss of a fraction q =
+//                 pixel_dropout of the ball's pixels (f_px from the depth-noise
+//                 model).
 //     kSphereFit: (J^T W J)^-1 of the fit (the ray-range Jacobian J, its
 //       1 / sqrt(r^2 - ...) term capped at the limb at 10 / r).
 //     A ball touching the border of an organized cloud gets an extra
 //     isotropic (r (1 - f))^2, f = cluster points / a whole ball's expected
 //     pixel count: a conservative allowance for the cut.
+//
+// Measured on the sim's rendered clouds (640 x 480, D435-class noise, 40 mm
+// ball, test_detector.cpp): centre mean error <= 0.12 mm at 1, 2 and 3 m,
+// spread / reported sigma 0.99..1.08 on every axis; sigma along the ray 0.14,
+// 1.15 and 3.9 mm. The paper's centroid falls short by 16.9, 14.8 and 13.8 mm.
 //
 // The per-frame path never throws and does not allocate once its buffers (in
 // the Detector) have grown to the largest cloud's colour points. A Detector is
