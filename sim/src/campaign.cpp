@@ -49,9 +49,9 @@ void require_known(const std::vector<std::string>& names, const std::vector<std:
 }
 
 double median(std::vector<double> values) {
-  values.erase(std::remove_if(values.begin(), values.end(),
-                              [](double v) { return !std::isfinite(v); }),
-               values.end());
+  values.erase(
+      std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }),
+      values.end());
   if (values.empty()) return kNaN;
   std::sort(values.begin(), values.end());
   const std::size_t n = values.size();
@@ -124,8 +124,8 @@ std::vector<TrialKey> campaign_trials(const CampaignSpec& spec, const Shard& sha
           if (static_cast<int>(index % static_cast<std::size_t>(shard.count)) != shard.index) {
             continue;
           }
-          keys.push_back({scenario, estimator, planner, trial,
-                          trial_seed(spec.seed, scenario, trial), index});
+          keys.push_back(
+              {scenario, estimator, planner, trial, trial_seed(spec.seed, scenario, trial), index});
         }
       }
     }
@@ -207,8 +207,9 @@ std::vector<CampaignRow> summarize(const CampaignSpec& spec, std::vector<TrialRe
   std::sort(results.begin(), results.end(),
             [](const TrialResult& a, const TrialResult& b) { return a.key.index < b.key.index; });
   if (results.size() != all.size()) {
-    throw Error("campaign: " + std::to_string(results.size()) + " trial results for a campaign of " +
-                std::to_string(all.size()) + " trials (missing or extra shards?)");
+    throw Error("campaign: " + std::to_string(results.size()) +
+                " trial results for a campaign of " + std::to_string(all.size()) +
+                " trials (missing or extra shards?)");
   }
   for (std::size_t i = 0; i < all.size(); ++i) {
     const TrialKey& a = all[i];

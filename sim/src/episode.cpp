@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <ostream>
 #include <memory>
+#include <ostream>
 #include <sstream>
 
 #include "intercept/prediction/error.hpp"
@@ -13,7 +13,6 @@
 
 namespace intercept::sim {
 namespace {
-
 
 void require(bool ok, const char* field, double value, const char* rule) {
   if (ok) return;
@@ -69,8 +68,8 @@ prediction::PredictorOptions EpisodeConfig::default_predictor_options() {
 void EpisodeConfig::validate() const {
   require(std::isfinite(physics_dt_s) && physics_dt_s > 0.0 && physics_dt_s <= 0.0025,
           "physics_dt_s", physics_dt_s, "in (0, 0.0025] s");
-  require(std::isfinite(timeout_s) && timeout_s > 0.0 && timeout_s <= 600.0, "timeout_s",
-          timeout_s, "in (0, 600] s");
+  require(std::isfinite(timeout_s) && timeout_s > 0.0 && timeout_s <= 600.0, "timeout_s", timeout_s,
+          "in (0, 600] s");
   require(carry_duration_s >= 0.0, "carry_duration_s", carry_duration_s, ">= 0");
   require(std::isfinite(catch_radius_m) && catch_radius_m > 0.0, "catch_radius_m", catch_radius_m,
           "finite and > 0");
@@ -134,8 +133,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
   ball.launch(config.ball_launch);
   const double ball_radius = ball.radius_m();
   Eigen::Vector3d ball_p = config.ball_launch.p_world;
-  Eigen::Vector3d ball_v =
-      config.ball_motion == BallMotion::kHeld ? Eigen::Vector3d::Zero() : config.ball_launch.v_world;
+  Eigen::Vector3d ball_v = config.ball_motion == BallMotion::kHeld ? Eigen::Vector3d::Zero()
+                                                                   : config.ball_launch.v_world;
 
   QuadrotorState uav_start;
   uav_start.p_world = config.uav_start_world;
@@ -237,8 +236,9 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
       latest_detection_t = frame.t_capture_s;
       planning::ImageObservation image;
       const auto& intrinsics = camera.intrinsics();
-      image.offset_normalized = Eigen::Vector2d((frame.pixel.x() - intrinsics.cx()) / intrinsics.cx(),
-                                                (frame.pixel.y() - intrinsics.cy()) / intrinsics.cy());
+      image.offset_normalized =
+          Eigen::Vector2d((frame.pixel.x() - intrinsics.cx()) / intrinsics.cx(),
+                          (frame.pixel.y() - intrinsics.cy()) / intrinsics.cy());
       input.image = image;
     }
     input.latest_detection_world = latest_detection;
@@ -294,8 +294,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
       truth.t_s = t;
       truth.p_world = ball_p;
       truth.v_world = ball_v;
-      truth.spin_world = config.ball_motion == BallMotion::kFree ? ball.spin_world()
-                                                                  : Eigen::Vector3d::Zero();
+      truth.spin_world =
+          config.ball_motion == BallMotion::kFree ? ball.spin_world() : Eigen::Vector3d::Zero();
       truth.drag_k = config.ball_motion == BallMotion::kFree ? ball.drag_parameter() : 0.0;
       buffers.truth_log.record(truth);
 
@@ -318,8 +318,9 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
             frame.measurement = *measurement;
             frame.points = static_cast<int>(detection.points);
             const auto pixel = camera.project(detection.center_camera);
-            frame.pixel = pixel ? *pixel : Eigen::Vector2d(camera.intrinsics().cx(),
-                                                           camera.intrinsics().cy());
+            frame.pixel = pixel
+                              ? *pixel
+                              : Eigen::Vector2d(camera.intrinsics().cx(), camera.intrinsics().cy());
           }
         }
       } else {
@@ -368,7 +369,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
       case BallMotion::kHeld:
         break;
       case BallMotion::kConstantVelocity: {
-        const double carried = std::min(static_cast<double>(tick + 1) * dt, config.carry_duration_s);
+        const double carried =
+            std::min(static_cast<double>(tick + 1) * dt, config.carry_duration_s);
         ball_p = config.ball_launch.p_world + config.ball_launch.v_world * carried;
         if (static_cast<double>(tick + 1) * dt >= config.carry_duration_s) ball_v.setZero();
         break;
@@ -407,7 +409,8 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
 
 void write_log_csv(std::ostream& out, const std::vector<FrameRecord>& log) {
   out << "frame,t_capture_s,t_delivered_s,ball_x,ball_y,ball_z,ball_vx,ball_vy,ball_vz,"
-         "detected,clipped,detection_x,detection_y,detection_z,detection_points,detection_u,detection_v,"
+         "detected,clipped,detection_x,detection_y,detection_z,detection_points,detection_u,"
+         "detection_v,"
          "update_status,has_estimate,estimate_x,estimate_y,estimate_z,estimate_vx,estimate_vy,"
          "estimate_vz,has_prediction,predicted_end_t_s,predicted_end_x,predicted_end_y,"
          "predicted_end_z,uav_x,uav_y,uav_z,uav_vx,uav_vy,uav_vz,uav_yaw_rad,uav_tilt_rad,"
@@ -435,9 +438,10 @@ void write_log_csv(std::ostream& out, const std::vector<FrameRecord>& log) {
     out << ',' << r.detection_points;
     vec(r.detection_pixel);
     out << ','
-        << (!r.detected ? "none" : r.withheld ? "withheld" : estimation::to_string(r.update_status))
-        << ','
-        << (r.has_estimate ? 1 : 0);
+        << (!r.detected  ? "none"
+            : r.withheld ? "withheld"
+                         : estimation::to_string(r.update_status))
+        << ',' << (r.has_estimate ? 1 : 0);
     vec(r.estimate_p_world);
     vec(r.estimate_v_world);
     out << ',' << (r.has_prediction ? 1 : 0) << ',';

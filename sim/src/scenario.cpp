@@ -71,18 +71,18 @@ EpisodeConfig base_episode(std::uint64_t seed) {
 // Built by construction, not assignment of literals (GCC 12's -Wrestrict false positive).
 Scenario base_scenario(std::string name, std::string description, std::string paper_claim,
                        std::uint64_t seed) {
-  return Scenario{std::move(name), std::move(description), std::move(paper_claim),
-                  base_episode(seed), std::string(), planning::PlannerConfig{}};
+  return Scenario{std::move(name),    std::move(description), std::move(paper_claim),
+                  base_episode(seed), std::string(),          planning::PlannerConfig{}};
 }
 
 Scenario scenario_a(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("A",
-                             "ball held still 3 m ahead in the centre of the view; cat-mouse",
-                             "intercepted, once the UAV's acceleration is lowered so the tilt keeps the ball in view", seed);
+  Scenario s = base_scenario(
+      "A", "ball held still 3 m ahead in the centre of the view; cat-mouse",
+      "intercepted, once the UAV's acceleration is lowered so the tilt keeps the ball in view",
+      seed);
   s.episode.ball_motion = BallMotion::kHeld;
-  s.episode.ball_launch.p_world =
-      Eigen::Vector3d(3.0 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3),
-                      2.0 + rng.uniform(-0.2, 0.2));
+  s.episode.ball_launch.p_world = Eigen::Vector3d(
+      3.0 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 2.0 + rng.uniform(-0.2, 0.2));
   s.episode.timeout_s = 10.0;
   // The paper's remedy: less acceleration, less tilt, the ball stays in view.
   s.episode.controller.acc_hor_max_m_s2 = 2.0;
@@ -94,9 +94,8 @@ Scenario scenario_a(std::uint64_t seed, Rng& rng) {
 // B and C: one ball carried across the view from right to left at constant velocity.
 void crossing_ball(Scenario& s, Rng& rng) {
   s.episode.ball_motion = BallMotion::kConstantVelocity;
-  s.episode.ball_launch.p_world =
-      Eigen::Vector3d(3.5 + rng.uniform(-0.2, 0.2), -1.0 + rng.uniform(-0.2, 0.2),
-                      2.0 + rng.uniform(-0.1, 0.1));
+  s.episode.ball_launch.p_world = Eigen::Vector3d(
+      3.5 + rng.uniform(-0.2, 0.2), -1.0 + rng.uniform(-0.2, 0.2), 2.0 + rng.uniform(-0.1, 0.1));
   s.episode.ball_launch.v_world = Eigen::Vector3d(0.0, 1.2 + rng.uniform(-0.1, 0.1), 0.0);
   // Carried 2.5 s (about 3 m, out of the start view), then put down: a cat-mouse chase on a
   // pure position setpoint trails a moving ball by v / MPC_XY_P and only closes in once it stops.
@@ -108,17 +107,16 @@ void crossing_ball(Scenario& s, Rng& rng) {
 }
 
 Scenario scenario_b(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("B",
-                             "ball carried across the view at ~1.2 m/s for 2.5 s, then put down; cat-mouse, no yaw",
-                             "fails: the ball crosses out of the camera's view as the UAV closes in", seed);
+  Scenario s = base_scenario(
+      "B", "ball carried across the view at ~1.2 m/s for 2.5 s, then put down; cat-mouse, no yaw",
+      "fails: the ball crosses out of the camera's view as the UAV closes in", seed);
   crossing_ball(s, rng);
   s.default_planner = std::string("cat-mouse");
   return s;
 }
 
 Scenario scenario_c(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("C",
-                             "the ball of B; cat-mouse-yaw keeps it in view",
+  Scenario s = base_scenario("C", "the ball of B; cat-mouse-yaw keeps it in view",
                              "intercepted reliably", seed);
   crossing_ball(s, rng);
   // Yaw once the ball is 30% of the way from the centre to the edge: at 1 to 2 m, the ball
@@ -143,8 +141,7 @@ Eigen::Vector3d jitter(Rng& rng, double xy, double z) {
 }
 
 Scenario scenario_d(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("D",
-                             "ball thrown from 6 m to pass 0.6 m beside the UAV; shortest",
+  Scenario s = base_scenario("D", "ball thrown from 6 m to pass 0.6 m beside the UAV; shortest",
                              "intercepted; final prediction error about 0.7 m", seed);
   const Eigen::Vector3d release = Eigen::Vector3d(6.0, 0.5, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim = kUavStart + Eigen::Vector3d(0.0, -0.6, 0.0) + jitter(rng, 0.1, 0.1);
@@ -155,10 +152,11 @@ Scenario scenario_d(std::uint64_t seed, Rng& rng) {
 }
 
 Scenario scenario_e(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("E",
-                             "ball thrown across in front of the UAV (from its right, 1.5 m ahead) so the earliest "
+  Scenario s = base_scenario(
+      "E",
+      "ball thrown across in front of the UAV (from its right, 1.5 m ahead) so the earliest "
       "reachable point is not the nearest; fastest",
-                             "intercepted, with sporadic near misses", seed);
+      "intercepted, with sporadic near misses", seed);
   const Eigen::Vector3d release = Eigen::Vector3d(5.5, -3.0, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim = Eigen::Vector3d(0.9, 0.4, 2.0) + jitter(rng, 0.1, 0.1);
   thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 0.9 + rng.uniform(-0.05, 0.05));
@@ -168,10 +166,11 @@ Scenario scenario_e(std::uint64_t seed, Rng& rng) {
 }
 
 Scenario scenario_plane(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("plane",
-                             "the paper's 2-D test: the UAV moves only in its plane x = 0; the ball is thrown "
+  Scenario s = base_scenario(
+      "plane",
+      "the paper's 2-D test: the UAV moves only in its plane x = 0; the ball is thrown "
       "through it ~0.7 m off the UAV; the predictor stops at the plane; fastest",
-                             "crossing point predicted within 0.5 m; intercepted every time", seed);
+      "crossing point predicted within 0.5 m; intercepted every time", seed);
   const Eigen::Vector3d release = Eigen::Vector3d(6.0, 1.0, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim =
       Eigen::Vector3d(0.0, -0.5 + rng.uniform(-0.2, 0.2), 2.3 + rng.uniform(-0.2, 0.2));
@@ -186,12 +185,12 @@ Scenario scenario_plane(std::uint64_t seed, Rng& rng) {
 }
 
 Scenario scenario_throw(std::uint64_t seed, Rng& rng) {
-  Scenario s = base_scenario("throw",
-                             "a random interceptable throw (distribution in README); fastest",
-                             "(not in the paper)", seed);
+  Scenario s =
+      base_scenario("throw", "a random interceptable throw (distribution in README); fastest",
+                    "(not in the paper)", seed);
   const Eigen::Vector3d aim =
-      kUavStart + Eigen::Vector3d(rng.uniform(-0.4, 0.4), rng.uniform(-0.8, 0.8),
-                                  rng.uniform(-0.3, 0.3));
+      kUavStart +
+      Eigen::Vector3d(rng.uniform(-0.4, 0.4), rng.uniform(-0.8, 0.8), rng.uniform(-0.3, 0.3));
   const double T = rng.uniform(0.8, 1.2);
   const double range = rng.uniform(5.0, 7.0);
   const double bearing = rng.uniform(-25.0, 25.0) * kDeg;

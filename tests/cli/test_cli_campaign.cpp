@@ -34,9 +34,9 @@ TEST(CliScenario, PrintsTheContractFieldsAndWritesTheLog) {
       {"scenario", "D", "--seed", "3", "--mode", "measurement", "--out", dir, "--json"});
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const auto doc = nlohmann::json::parse(result.out);
-  for (const char* key : {"scenario", "estimator", "planner", "seed", "intercepted",
-                          "miss_distance_m", "time_to_intercept_s", "final_prediction_error_m",
-                          "frames", "detections"}) {
+  for (const char* key :
+       {"scenario", "estimator", "planner", "seed", "intercepted", "miss_distance_m",
+        "time_to_intercept_s", "final_prediction_error_m", "frames", "detections"}) {
     EXPECT_TRUE(doc.contains(key)) << key;
   }
   EXPECT_EQ(doc["scenario"], "D");
@@ -60,9 +60,9 @@ TEST(CliScenario, UnknownNamesListTheValidOnes) {
 }
 
 TEST(CliCompare, ShardsMergeIntoExactlyTheSingleRunTable) {
-  const std::vector<std::string> campaign = {"compare", "--scenarios", "throw,D", "--estimators",
-                                             "ekf-drag-k,paper-queue", "--trials", "5",
-                                             "--seed", "7", "--json"};
+  const std::vector<std::string> campaign = {
+      "compare", "--scenarios", "throw,D", "--estimators", "ekf-drag-k,paper-queue", "--trials",
+      "5",       "--seed",      "7",       "--json"};
   auto with = [&](std::vector<std::string> extra) {
     std::vector<std::string> args = campaign;
     args.insert(args.end(), extra.begin(), extra.end());
@@ -73,9 +73,9 @@ TEST(CliCompare, ShardsMergeIntoExactlyTheSingleRunTable) {
   const auto table = nlohmann::json::parse(single.out);
   ASSERT_EQ(table["rows"].size(), 4u);
   for (const auto& row : table["rows"]) {
-    for (const char* key : {"scenario", "estimator", "planner", "trials", "success_rate",
-                            "median_miss_m", "median_time_to_intercept_s",
-                            "median_final_prediction_error_m"}) {
+    for (const char* key :
+         {"scenario", "estimator", "planner", "trials", "success_rate", "median_miss_m",
+          "median_time_to_intercept_s", "median_final_prediction_error_m"}) {
       EXPECT_TRUE(row.contains(key)) << key;
     }
   }

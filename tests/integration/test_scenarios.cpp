@@ -70,7 +70,8 @@ TEST(PaperTable, BFailsBecauseTheBallLeavesTheViewAndCSucceedsThere) {
   int b_failures = 0, b_failures_lost_from_view = 0, c_saves = 0;
   for (int seed = 1; seed <= kSeeds; ++seed) {
     // GIVEN the same ball for B (no yaw) and C (yaw)
-    const EpisodeResult b = run("B", static_cast<std::uint64_t>(seed), CameraMode::kMeasurement, true);
+    const EpisodeResult b =
+        run("B", static_cast<std::uint64_t>(seed), CameraMode::kMeasurement, true);
     if (b.summary.intercepted) continue;
     b_failures += 1;
     // WHEN B fails, THEN the ball was in view at first and lost long before the end
@@ -97,8 +98,8 @@ TEST(Accuracy, PlaneCrossingPredictedWithin5cmFrom300msBefore) {
   int caught = 0;
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const Scenario scenario = make_scenario("plane", static_cast<std::uint64_t>(seed));
-    const EpisodeResult result = run("plane", static_cast<std::uint64_t>(seed),
-                                     CameraMode::kMeasurement, true);
+    const EpisodeResult result =
+        run("plane", static_cast<std::uint64_t>(seed), CameraMode::kMeasurement, true);
     if (result.summary.intercepted) caught += 1;
     // The true crossing of x = 0: the truth model from the launch, 1 ms rk4, stopped at the plane.
     prediction::PredictorOptions options;
@@ -129,9 +130,8 @@ TEST(Accuracy, DAndEFinalPredictionErrorMedianBelow5cm) {
   for (const std::string name : {"D", "E"}) {
     std::vector<double> errors;
     for (int seed = 1; seed <= kSeeds; ++seed) {
-      errors.push_back(
-          run(name, static_cast<std::uint64_t>(seed), CameraMode::kMeasurement)
-              .summary.final_prediction_error_m);
+      errors.push_back(run(name, static_cast<std::uint64_t>(seed), CameraMode::kMeasurement)
+                           .summary.final_prediction_error_m);
     }
     std::printf("%s: median final prediction error %.4f m\n", name.c_str(), median_of(errors));
     EXPECT_LE(median_of(errors), 0.05) << name;
@@ -139,11 +139,13 @@ TEST(Accuracy, DAndEFinalPredictionErrorMedianBelow5cm) {
 }
 
 TEST(Rendered, DAndEInterceptWithThePointCloudDetector) {
-  // The full pipeline: 640 x 480 clouds rendered every frame and detected with the PCL-free detector.
+  // The full pipeline: 640 x 480 clouds rendered every frame and detected with the PCL-free
+  // detector.
   const auto rows = campaign({"C", "D", "E"}, {default_estimator()}, 10, CameraMode::kRendered);
   for (const CampaignRow& row : rows) {
     std::printf("rendered %s: success %.0f%%, median final prediction error %.4f m\n",
-                row.scenario.c_str(), 100.0 * row.success_rate, row.median_final_prediction_error_m);
+                row.scenario.c_str(), 100.0 * row.success_rate,
+                row.median_final_prediction_error_m);
     EXPECT_GE(row.success_rate, 0.9) << row.scenario;
   }
 }
@@ -168,7 +170,8 @@ TEST(Campaign, DISABLED_BestRealEstimatorReaches95PercentOfTheOracleOnRandomThro
     }
     if (row.estimator == "paper-queue") paper = row.success_rate;
   }
-  // THEN the best real estimator reaches 95% of the oracle's success, and the paper's baseline is there
+  // THEN the best real estimator reaches 95% of the oracle's success, and the paper's baseline is
+  // there
   EXPECT_GT(oracle, 0.5);
   EXPECT_GE(best, 0.95 * oracle) << best_name;
   EXPECT_GE(paper, 0.0) << "paper-queue is in the table";

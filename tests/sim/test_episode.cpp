@@ -101,7 +101,7 @@ TEST(Episode, TheOraclePredictsTheTruthExactly) {
   const EpisodeResult result = run_episode(config, planner);
   // THEN its estimates are the truth and its final prediction error is the integrator's only
   for (const FrameRecord& frame : result.log) {
-    if (!frame.has_estimate || !frame.detected) continue;
+    if (!frame.has_estimate || !frame.detected || frame.withheld) continue;  // updated this frame
     EXPECT_VEC_NEAR(frame.estimate_p_world, frame.ball_p_world, 0.0);
   }
   EXPECT_EQ(result.summary.outcome, EpisodeOutcome::kCaught);

@@ -66,9 +66,12 @@ double number_from(const nlohmann::json& value) {
 }
 
 nlohmann::json spec_to_json(const sim::CampaignSpec& spec) {
-  return {{"scenarios", spec.scenarios}, {"estimators", spec.estimators},
-          {"planners", spec.planners},   {"trials", spec.trials},
-          {"seed", spec.seed},           {"mode", std::string(sim::camera_mode_name(spec.mode))},
+  return {{"scenarios", spec.scenarios},
+          {"estimators", spec.estimators},
+          {"planners", spec.planners},
+          {"trials", spec.trials},
+          {"seed", spec.seed},
+          {"mode", std::string(sim::camera_mode_name(spec.mode))},
           {"fingerprint", spec.fingerprint()}};
 }
 
@@ -117,16 +120,16 @@ void print_rows(const std::vector<sim::CampaignRow>& rows, bool json,
                 const nlohmann::json& campaign) {
   nlohmann::json out = {{"campaign", campaign}, {"rows", nlohmann::json::array()}};
   for (const auto& row : rows) {
-    out["rows"].push_back({{"scenario", row.scenario},
-                           {"estimator", row.estimator},
-                           {"planner", row.planner},
-                           {"trials", row.trials},
-                           {"success_rate", row.success_rate},
-                           {"median_miss_m", number(row.median_miss_m)},
-                           {"median_time_to_intercept_s", number(row.median_time_to_intercept_s)},
-                           {"median_final_prediction_error_m",
-                            number(row.median_final_prediction_error_m)},
-                           {"faults", row.faults}});
+    out["rows"].push_back(
+        {{"scenario", row.scenario},
+         {"estimator", row.estimator},
+         {"planner", row.planner},
+         {"trials", row.trials},
+         {"success_rate", row.success_rate},
+         {"median_miss_m", number(row.median_miss_m)},
+         {"median_time_to_intercept_s", number(row.median_time_to_intercept_s)},
+         {"median_final_prediction_error_m", number(row.median_final_prediction_error_m)},
+         {"faults", row.faults}});
   }
   if (json) {
     std::cout << out.dump(2) << "\n";
@@ -156,7 +159,8 @@ int run_compare(const CompareArgs& args) {
   if (args.trials < 1) {
     throw Error("--trials: must be >= 1, got " + std::to_string(args.trials));
   }
-  if (args.jobs < 0) throw Error("--jobs: must be >= 0 (0: all cores), got " + std::to_string(args.jobs));
+  if (args.jobs < 0)
+    throw Error("--jobs: must be >= 0 (0: all cores), got " + std::to_string(args.jobs));
   sim::CampaignSpec spec;
   spec.scenarios = split_names(args.scenarios, "--scenarios", sim::scenario_names());
   spec.estimators = split_names(args.estimators, "--estimators", sim::episode_estimator_names());
@@ -300,7 +304,8 @@ Command add_compare_command(CLI::App& root) {
 Command add_merge_command(CLI::App& root) {
   auto args = std::make_shared<MergeArgs>();
   CLI::App* app = root.add_subcommand(
-      "merge", "Combine the --out directories of the shards of one compare campaign into its table");
+      "merge",
+      "Combine the --out directories of the shards of one compare campaign into its table");
   app->add_option("dirs", args->dirs, "The shards' --out directories")->required();
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_merge(*args); }};

@@ -4,9 +4,9 @@
 
 #include "cli_common.hpp"
 #include "intercept/planning/planner.hpp"
+#include "intercept/prediction/error.hpp"
 #include "intercept/sim/oracle_estimator.hpp"
 #include "intercept/sim/scenario.hpp"
-#include "intercept/prediction/error.hpp"
 
 namespace intercept::cli {
 namespace {
@@ -37,34 +37,35 @@ Command add_list_command(CLI::App& root) {
       "drag-models (oracle is an estimator of simulated episodes only)");
   app->add_option("kind", args->kind, "Only this kind, one name per line");
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() {
-            const auto entries = catalogue();
-            if (args->json) {
-              nlohmann::json out;
-              for (const auto& [kind, names] : entries) {
-                if (args->kind.empty() || args->kind == kind) out[kind] = names;
-              }
-              if (out.is_null()) throw Error("list: unknown kind '" + args->kind + "'");
-              std::cout << out.dump(2) << "\n";
-              return 0;
-            }
-            // Without a kind: the estimators, planners and scenarios (ARCHITECTURE.md),
-            // one name per line; other kinds only when asked for by name.
-            bool found = false;
-            for (const auto& [kind, names] : entries) {
-              const bool listed = args->kind.empty() ? kind == "estimators" || kind == "planners" ||
-                                                           kind == "scenarios"
-                                                     : args->kind == kind;
-              if (!listed) continue;
-              found = true;
-              for (const auto& name : names) std::cout << name << "\n";
-            }
-            if (!found && !args->kind.empty()) {
-              throw Error("list: unknown kind '" + args->kind +
-                          "' (expected estimators, planners, scenarios, integrators or drag-models)");
-            }
-            return 0;
-          }};
+  return {
+      app, [args]() {
+        const auto entries = catalogue();
+        if (args->json) {
+          nlohmann::json out;
+          for (const auto& [kind, names] : entries) {
+            if (args->kind.empty() || args->kind == kind) out[kind] = names;
+          }
+          if (out.is_null()) throw Error("list: unknown kind '" + args->kind + "'");
+          std::cout << out.dump(2) << "\n";
+          return 0;
+        }
+        // Without a kind: the estimators, planners and scenarios (ARCHITECTURE.md),
+        // one name per line; other kinds only when asked for by name.
+        bool found = false;
+        for (const auto& [kind, names] : entries) {
+          const bool listed =
+              args->kind.empty() ? kind == "estimators" || kind == "planners" || kind == "scenarios"
+                                 : args->kind == kind;
+          if (!listed) continue;
+          found = true;
+          for (const auto& name : names) std::cout << name << "\n";
+        }
+        if (!found && !args->kind.empty()) {
+          throw Error("list: unknown kind '" + args->kind +
+                      "' (expected estimators, planners, scenarios, integrators or drag-models)");
+        }
+        return 0;
+      }};
 }
 
 }  // namespace intercept::cli

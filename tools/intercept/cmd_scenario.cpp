@@ -76,10 +76,10 @@ int run_scenario(const ScenarioArgs& args) {
         "%d frames, %d detections\n  paper: %s\n",
         scenario.name.c_str(), scenario.description.c_str(), sim::to_string(s.outcome),
         planner_name.c_str(), scenario.episode.estimator.c_str(),
-        static_cast<unsigned long long>(args.seed), std::string(sim::camera_mode_name(*mode)).c_str(),
-        s.intercepted ? "intercepted" : "not intercepted", s.miss_distance_m,
-        s.time_to_intercept_s, s.final_prediction_error_m, s.frames, s.detections,
-        scenario.paper_claim.c_str());
+        static_cast<unsigned long long>(args.seed),
+        std::string(sim::camera_mode_name(*mode)).c_str(),
+        s.intercepted ? "intercepted" : "not intercepted", s.miss_distance_m, s.time_to_intercept_s,
+        s.final_prediction_error_m, s.frames, s.detections, scenario.paper_claim.c_str());
     if (!args.out_dir.empty()) std::printf("  log: %s/log.csv\n", args.out_dir.c_str());
   }
   return 0;

@@ -16,14 +16,10 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "intercept 0.1.0");
   std::vector<intercept::cli::Command> commands = {
-      intercept::cli::add_list_command(app),
-      intercept::cli::add_predict_command(app),
-      intercept::cli::add_fit_command(app),
-      intercept::cli::add_evaluate_command(app),
-      intercept::cli::add_detect_command(app),
-      intercept::cli::add_scenario_command(app),
-      intercept::cli::add_compare_command(app),
-      intercept::cli::add_merge_command(app),
+      intercept::cli::add_list_command(app),    intercept::cli::add_predict_command(app),
+      intercept::cli::add_fit_command(app),     intercept::cli::add_evaluate_command(app),
+      intercept::cli::add_detect_command(app),  intercept::cli::add_scenario_command(app),
+      intercept::cli::add_compare_command(app), intercept::cli::add_merge_command(app),
   };
   try {
     app.parse(argc, argv);

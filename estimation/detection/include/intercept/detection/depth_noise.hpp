@@ -14,7 +14,8 @@ namespace intercept::detection {
 struct DepthNoiseModel {
   double baseline_m = 0.05;
   double subpixel_px = 0.08;
-  double focal_px = 554.3827128226441;  ///< 320 / tan(1.047 / 2): 640 px over 1.047 rad (the paper's camera)
+  double focal_px =
+      554.3827128226441;  ///< 320 / tan(1.047 / 2): 640 px over 1.047 rad (the paper's camera)
 
   double sigma_z(double depth_m) const {
     return depth_m * depth_m * subpixel_px / (focal_px * baseline_m);
