@@ -39,6 +39,12 @@ std::uint64_t fnv1a(const std::string& text) {
 
 void require_known(const std::vector<std::string>& names, const std::vector<std::string>& known,
                    const char* what) {
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (std::find(names.begin(), names.begin() + static_cast<std::ptrdiff_t>(i), names[i]) !=
+        names.begin() + static_cast<std::ptrdiff_t>(i)) {
+      throw Error(std::string("campaign: ") + what + " '" + names[i] + "' given twice");
+    }
+  }
   for (const auto& name : names) {
     if (std::find(known.begin(), known.end(), name) != known.end()) continue;
     std::ostringstream message;

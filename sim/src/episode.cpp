@@ -88,6 +88,8 @@ void EpisodeConfig::validate() const {
   estimator_config.validate();
   predictor_model.validate();
   predictor.validate();
+  require(camera.rate_hz * physics_dt_s <= 1.0, "camera.rate_hz", camera.rate_hz,
+          "at most one frame per physics step (<= 1 / physics_dt_s)");
   const double frames_in_flight = std::ceil(camera.latency_s * camera.rate_hz) + 2.0;
   require(frames_in_flight <= 64.0, "camera.latency_s", camera.latency_s,
           "at most 62 frame periods");
@@ -279,7 +281,7 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
   std::int64_t tick = 0;
   double t = t0;
   bool done = false;
-  for (; tick <= total_ticks && !done; ++tick) {
+  for (; tick < total_ticks && !done; ++tick) {
     t = t0 + static_cast<double>(tick) * dt;
 
     // Capture.

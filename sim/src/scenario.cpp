@@ -6,7 +6,7 @@
 //   spin         each component U(-30, 30) rad/s (some Magnus, as real throws have)
 //   velocity     solved so that the truth model (Cd 0.50, with the spin) passes the aim
 //                point at T (Newton on a shooting residual, 1 ms rk4, to < 1 mm)
-// Every such throw passes within 0.9 m of the UAV's start, in view of its forward camera
+// Every such throw passes within 0.95 m of the UAV's start, in view of its forward camera
 // for the first ~0.7 s, and the UAV can reach it in time under its PX4 limits.
 
 #include "intercept/sim/scenario.hpp"
@@ -59,6 +59,14 @@ Eigen::Vector3d solve_throw(const BallTruthOptions& truth, const Eigen::Vector3d
   return v;
 }
 
+// Uniform in the box [low, high], drawn x, then y, then z (never several draws in one
+// expression: C++ leaves the order of function arguments to the compiler).
+Eigen::Vector3d uniform_box(Rng& rng, const Eigen::Vector3d& low, const Eigen::Vector3d& high) {
+  Eigen::Vector3d p;
+  for (int i = 0; i < 3; ++i) p[i] = rng.uniform(low[i], high[i]);
+  return p;
+}
+
 EpisodeConfig base_episode(std::uint64_t seed) {
   EpisodeConfig config;
   config.seed = seed;
@@ -81,8 +89,8 @@ Scenario scenario_a(std::uint64_t seed, Rng& rng) {
       "intercepted, once the UAV's acceleration is lowered so the tilt keeps the ball in view",
       seed);
   s.episode.ball_motion = BallMotion::kHeld;
-  s.episode.ball_launch.p_world = Eigen::Vector3d(
-      3.0 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 2.0 + rng.uniform(-0.2, 0.2));
+  s.episode.ball_launch.p_world =
+      uniform_box(rng, Eigen::Vector3d(2.7, -0.3, 1.8), Eigen::Vector3d(3.3, 0.3, 2.2));
   s.episode.timeout_s = 10.0;
   // The paper's remedy: less acceleration, less tilt, the ball stays in view.
   s.episode.controller.acc_hor_max_m_s2 = 2.0;
@@ -94,8 +102,8 @@ Scenario scenario_a(std::uint64_t seed, Rng& rng) {
 // B and C: one ball carried across the view from right to left at constant velocity.
 void crossing_ball(Scenario& s, Rng& rng) {
   s.episode.ball_motion = BallMotion::kConstantVelocity;
-  s.episode.ball_launch.p_world = Eigen::Vector3d(
-      3.5 + rng.uniform(-0.2, 0.2), -1.0 + rng.uniform(-0.2, 0.2), 2.0 + rng.uniform(-0.1, 0.1));
+  s.episode.ball_launch.p_world =
+      uniform_box(rng, Eigen::Vector3d(3.3, -1.2, 1.9), Eigen::Vector3d(3.7, -0.8, 2.1));
   s.episode.ball_launch.v_world = Eigen::Vector3d(0.0, 1.2 + rng.uniform(-0.1, 0.1), 0.0);
   // Carried 2.5 s (about 3 m, out of the start view), then put down: a cat-mouse chase on a
   // pure position setpoint trails a moving ball by v / MPC_XY_P and only closes in once it stops.
@@ -137,7 +145,7 @@ void thrown_ball(Scenario& s, const Eigen::Vector3d& release, const Eigen::Vecto
 }
 
 Eigen::Vector3d jitter(Rng& rng, double xy, double z) {
-  return Eigen::Vector3d(rng.uniform(-xy, xy), rng.uniform(-xy, xy), rng.uniform(-z, z));
+  return uniform_box(rng, Eigen::Vector3d(-xy, -xy, -z), Eigen::Vector3d(xy, xy, z));
 }
 
 Scenario scenario_d(std::uint64_t seed, Rng& rng) {
@@ -173,7 +181,7 @@ Scenario scenario_plane(std::uint64_t seed, Rng& rng) {
       "crossing point predicted within 0.5 m; intercepted every time", seed);
   const Eigen::Vector3d release = Eigen::Vector3d(6.0, 1.0, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim =
-      Eigen::Vector3d(0.0, -0.5 + rng.uniform(-0.2, 0.2), 2.3 + rng.uniform(-0.2, 0.2));
+      uniform_box(rng, Eigen::Vector3d(0.0, -0.7, 2.1), Eigen::Vector3d(0.0, -0.3, 2.5));
   thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.0 + rng.uniform(-0.05, 0.05));
   s.episode.predictor.stop = prediction::StopRule::plane(Eigen::Vector3d::UnitX(), 0.0);
   s.planner.plane = planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.0};
@@ -188,16 +196,15 @@ Scenario scenario_throw(std::uint64_t seed, Rng& rng) {
   Scenario s =
       base_scenario("throw", "a random interceptable throw (distribution in README); fastest",
                     "(not in the paper)", seed);
-  const Eigen::Vector3d aim =
-      kUavStart +
-      Eigen::Vector3d(rng.uniform(-0.4, 0.4), rng.uniform(-0.8, 0.8), rng.uniform(-0.3, 0.3));
+  const Eigen::Vector3d aim = kUavStart + uniform_box(rng, Eigen::Vector3d(-0.4, -0.8, -0.3),
+                                                      Eigen::Vector3d(0.4, 0.8, 0.3));
   const double T = rng.uniform(0.8, 1.2);
   const double range = rng.uniform(5.0, 7.0);
   const double bearing = rng.uniform(-25.0, 25.0) * kDeg;
   const Eigen::Vector3d release(aim.x() + range * std::cos(bearing),
                                 aim.y() + range * std::sin(bearing), rng.uniform(0.8, 1.6));
-  const Eigen::Vector3d spin(rng.uniform(-30.0, 30.0), rng.uniform(-30.0, 30.0),
-                             rng.uniform(-30.0, 30.0));
+  const Eigen::Vector3d spin =
+      uniform_box(rng, Eigen::Vector3d::Constant(-30.0), Eigen::Vector3d::Constant(30.0));
   thrown_ball(s, release, aim, spin, T);
   s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("fastest");

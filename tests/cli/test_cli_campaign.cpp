@@ -115,6 +115,8 @@ TEST(CliCompare, BadInputExitsTwoWithAClearMessage) {
   expect_usage_error({"compare", "--estimators", "magic"}, "known estimators");
   expect_usage_error({"compare", "--planners", "teleport"}, "known planners");
   expect_usage_error({"merge", "/nonexistent-intercept-dir"}, "cannot read");
+  expect_usage_error({"compare", "--estimators", "ekf-drag,ekf-drag"}, "twice");
+  expect_usage_error({"compare", "--trials", "1", "--out", "/proc/no-such-dir"}, "--out");
 }
 
 }  // namespace

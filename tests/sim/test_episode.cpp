@@ -219,6 +219,9 @@ TEST(Episode, BadConfigurationsThrowNamingTheField) {
   config.catch_radius_m = 0.0;
   EXPECT_NE(message_of(config).find("catch_radius_m"), std::string::npos);
   config = {};
+  config.camera.rate_hz = 2000.0;  // two frames per 1 ms tick
+  EXPECT_NE(message_of(config).find("camera.rate_hz"), std::string::npos);
+  config = {};
   config.estimator = "kalman-magic";
   const std::string unknown = message_of(config);
   EXPECT_NE(unknown.find("kalman-magic"), std::string::npos) << unknown;

@@ -175,6 +175,14 @@ int run_compare(const CompareArgs& args) {
   spec.validate();
   const sim::Shard shard = sim::Shard::parse(args.shard);
 
+  std::ofstream campaign_file;
+  if (!args.out_dir.empty()) {  // fail before hours of trials, not after
+    std::error_code error;
+    std::filesystem::create_directories(args.out_dir, error);
+    const std::string path = args.out_dir + "/" + kCampaignFile;
+    campaign_file.open(path);
+    if (error || !campaign_file) throw Error("--out: cannot write " + path);
+  }
   const std::vector<sim::TrialKey> trials = sim::campaign_trials(spec, shard);
   const bool show_progress = isatty(STDERR_FILENO) != 0;
   const std::vector<sim::TrialResult> results = sim::run_trials(
@@ -190,16 +198,11 @@ int run_compare(const CompareArgs& args) {
 
   nlohmann::json campaign = spec_to_json(spec);
   campaign["shard"] = {{"index", shard.index}, {"count", shard.count}};
-  if (!args.out_dir.empty()) {
-    std::error_code error;
-    std::filesystem::create_directories(args.out_dir, error);
-    const std::string path = args.out_dir + "/" + kCampaignFile;
-    std::ofstream file(path);
-    if (error || !file) throw Error("--out: cannot write " + path);
+  if (campaign_file.is_open()) {
     nlohmann::json doc = campaign;
     doc["results"] = nlohmann::json::array();
     for (const auto& r : results) doc["results"].push_back(trial_to_json(r));
-    file << doc.dump(1) << "\n";
+    campaign_file << doc.dump(1) << "\n";
   }
   if (shard.count > 1) {
     if (args.json) {
@@ -253,6 +256,10 @@ int run_merge(const MergeArgs& args) {
         throw Error(path + ": a shard of another campaign (" + this_fingerprint + ", " +
                     std::to_string(this_count) + " shards) than " + args.dirs.front() + " (" +
                     fingerprint + ", " + std::to_string(count) + " shards)");
+      }
+      if (index < 0 || index >= this_count) {
+        throw Error(path + ": shard index " + std::to_string(index) + " outside 0.." +
+                    std::to_string(this_count - 1));
       }
       if (!seen.insert(index).second) {
         throw Error(path + ": shard " + std::to_string(index) + "/" + std::to_string(count) +

@@ -42,17 +42,17 @@ int run_scenario(const ScenarioArgs& args) {
   const std::string planner_name = args.planner.empty() ? scenario.default_planner : args.planner;
   const auto planner = planning::make_planner(planner_name, scenario.planner);
   scenario.episode.record_log = !args.out_dir.empty();
-  const sim::EpisodeResult result = sim::run_episode(scenario.episode, *planner);
-  const sim::EpisodeSummary& s = result.summary;
-
-  if (!args.out_dir.empty()) {
+  std::ofstream log;
+  if (!args.out_dir.empty()) {  // checked before the episode runs
     std::error_code error;
     std::filesystem::create_directories(args.out_dir, error);
     const std::string path = args.out_dir + "/log.csv";
-    std::ofstream log(path);
+    log.open(path);
     if (error || !log) throw Error("--out: cannot write " + path);
-    sim::write_log_csv(log, result.log);
   }
+  const sim::EpisodeResult result = sim::run_episode(scenario.episode, *planner);
+  const sim::EpisodeSummary& s = result.summary;
+  if (log.is_open()) sim::write_log_csv(log, result.log);
 
   nlohmann::json out = {{"scenario", scenario.name},
                         {"estimator", scenario.episode.estimator},
