@@ -252,8 +252,15 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
       record.has_estimate = true;
       record.estimate_p_world = estimate->p_world;
       record.estimate_v_world = estimate->v_world;
-      ball_state = estimate->to_ball_state();
-      if (!config.predict_covariance) ball_state.covariance.resize(0, 0);
+      if (config.predict_covariance) {
+        ball_state = estimate->to_ball_state();
+      } else {  // the mean only: no covariance copied per frame just to be dropped
+        ball_state.t_s = estimate->t_s;
+        ball_state.p_world = estimate->p_world;
+        ball_state.v_world = estimate->v_world;
+        ball_state.drag_k = estimate->drag_k;
+        ball_state.spin_world = estimate->spin_world.value_or(Eigen::Vector3d::Zero());
+      }
       input.ball = &ball_state;
       if (predictor.predict(ball_state, path) == prediction::PredictStatus::kOk) {
         record.has_prediction = true;

@@ -142,6 +142,9 @@ void thrown_ball(Scenario& s, const Eigen::Vector3d& release, const Eigen::Vecto
   s.episode.ball_launch.spin_world = spin;
   s.episode.ball_launch.v_world = solve_throw(s.episode.ball_truth, release, aim, spin, T);
   s.episode.timeout_s = T + 2.0;
+  // The reach model is conservative: when no predicted point is provably reachable, fly to the
+  // least-late one rather than hold (the paper's UAV always went for the ball).
+  s.planner.best_effort_when_unreachable = true;
 }
 
 Eigen::Vector3d jitter(Rng& rng, double xy, double z) {
@@ -154,7 +157,6 @@ Scenario scenario_d(std::uint64_t seed, Rng& rng) {
   const Eigen::Vector3d release = Eigen::Vector3d(6.0, 0.5, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim = kUavStart + Eigen::Vector3d(0.0, -0.6, 0.0) + jitter(rng, 0.1, 0.1);
   thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.0 + rng.uniform(-0.05, 0.05));
-  s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("shortest");
   return s;
 }
@@ -168,7 +170,6 @@ Scenario scenario_e(std::uint64_t seed, Rng& rng) {
   const Eigen::Vector3d release = Eigen::Vector3d(5.5, -3.0, 1.2) + jitter(rng, 0.2, 0.1);
   const Eigen::Vector3d aim = Eigen::Vector3d(0.9, 0.4, 2.0) + jitter(rng, 0.1, 0.1);
   thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 0.9 + rng.uniform(-0.05, 0.05));
-  s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("fastest");
   return s;
 }
@@ -185,9 +186,6 @@ Scenario scenario_plane(std::uint64_t seed, Rng& rng) {
   thrown_ball(s, release, aim, Eigen::Vector3d::Zero(), 1.0 + rng.uniform(-0.05, 0.05));
   s.episode.predictor.stop = prediction::StopRule::plane(Eigen::Vector3d::UnitX(), 0.0);
   s.planner.plane = planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.0};
-  // The reach model is conservative: when no crossing point is provably reachable, fly to the
-  // least-late one rather than hold (the paper's UAV always went for the crossing).
-  s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("fastest");
   return s;
 }
@@ -206,7 +204,6 @@ Scenario scenario_throw(std::uint64_t seed, Rng& rng) {
   const Eigen::Vector3d spin =
       uniform_box(rng, Eigen::Vector3d::Constant(-30.0), Eigen::Vector3d::Constant(30.0));
   thrown_ball(s, release, aim, spin, T);
-  s.planner.best_effort_when_unreachable = true;
   s.default_planner = std::string("fastest");
   return s;
 }
