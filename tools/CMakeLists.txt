@@ -1,6 +1,7 @@
-# The `intercept` command-line tool.
-add_executable(intercept
-  intercept/main.cpp
+# The `intercept` command line as a library (the executable, fuzz targets and
+# tests call intercept::cli::run), and the executable itself.
+add_library(intercept_cli STATIC
+  intercept/cli_app.cpp
   intercept/cli_common.cpp
   intercept/cmd_list.cpp
   intercept/cmd_predict.cpp
@@ -9,9 +10,14 @@ add_executable(intercept
   intercept/cmd_detect.cpp
   intercept/cmd_scenario.cpp
   intercept/cmd_compare.cpp)
-target_link_libraries(intercept PRIVATE intercept::prediction intercept::estimation
-                                        intercept::detection intercept::planning intercept::sim
-                                        CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_include_directories(intercept_cli PUBLIC intercept)
+target_link_libraries(intercept_cli PUBLIC intercept::prediction intercept::estimation
+                                           intercept::detection intercept::planning intercept::sim
+                                           CLI11::CLI11 nlohmann_json::nlohmann_json)
+intercept_target_warnings(intercept_cli)
+
+add_executable(intercept intercept/main.cpp)
+target_link_libraries(intercept PRIVATE intercept_cli)
 intercept_target_warnings(intercept)
 install(TARGETS intercept RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -22,6 +22,10 @@ struct Command {
   std::function<int()> run;
 };
 
+/// Parses argv (argv[0] is the program name) and runs the chosen command;
+/// returns the exit code (0, 1 or 2, see cli_app.cpp). Never throws.
+int run(int argc, const char* const* argv);
+
 // One function per command, each in its own cmd_*.cpp.
 Command add_list_command(CLI::App& root);
 Command add_predict_command(CLI::App& root);
