@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs the main job: the seed paper's
 # scenarios A-E and its 2-D `plane` test, closed loop in intercept's own sim
-# (rendered 640x480 depth clouds, PCL-free detection, ekf-drag-k, the paper's
+# (rendered 640x480 depth clouds, PCL-free detection, ekf-drag-magnus, the paper's
 # planner per scenario), 20 seeds each, next to what the paper reports.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,7 +14,7 @@ echo "== one episode: scenario D, seed 1 (log in build/demo/D/log.csv) =="
 "$bin" scenario D --seed 1 --out "$root/build/demo/D"
 echo
 echo "== scenarios A-E and plane, 20 seeds each, rendered camera =="
-"$bin" compare --scenarios A,B,C,D,E,plane --estimators ekf-drag-k --trials 20 --mode rendered
+"$bin" compare --scenarios A,B,C,D,E,plane --estimators ekf-drag-magnus --trials 20 --mode rendered
 cat <<'CLAIMS'
 
 What the seed paper reports (Gazebo + PX4, one run each):

@@ -41,6 +41,8 @@ void KalmanOptions::validate() const {
   require(non_negative(k_initial), "kalman", "k_initial", ">= 0", k_initial);
   require(positive(k_sigma), "kalman", "k_sigma", "> 0", k_sigma);
   require(non_negative(k_noise_psd), "kalman", "k_noise_psd", ">= 0", k_noise_psd);
+  require(positive(spin_sigma), "kalman", "spin_sigma", "> 0", spin_sigma);
+  require(non_negative(spin_noise_psd), "kalman", "spin_noise_psd", ">= 0", spin_noise_psd);
   require(positive(max_substep_s), "kalman", "max_substep_s", "> 0", max_substep_s);
   require(positive(ukf_alpha) && ukf_alpha <= 1.0, "ukf-drag", "ukf_alpha", "in (0, 1]", ukf_alpha);
   require(non_negative(ukf_beta), "ukf-drag", "ukf_beta", ">= 0", ukf_beta);

@@ -13,6 +13,7 @@ std::unique_ptr<Estimator> make_paper_queue(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ekf_ballistic(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ekf_drag(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ekf_drag_k(const EstimatorConfig& config);
+std::unique_ptr<Estimator> make_ekf_drag_magnus(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ukf_drag(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ceres_drag(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ceres_drag_magnus(const EstimatorConfig& config);

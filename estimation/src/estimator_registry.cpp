@@ -17,6 +17,7 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
       {"ekf-ballistic", &detail::make_ekf_ballistic},
       {"ekf-drag", &detail::make_ekf_drag},
       {"ekf-drag-k", &detail::make_ekf_drag_k},
+      {"ekf-drag-magnus", &detail::make_ekf_drag_magnus},
       {"ukf-drag", &detail::make_ukf_drag},
       {"ceres-drag", &detail::make_ceres_drag},
       {"ceres-drag-magnus", &detail::make_ceres_drag_magnus},

@@ -30,9 +30,12 @@
 // Gate: the new position against the newest state propagated to its time,
 // S = F_p P F_p^T + Q_pp + R, NIS solved by LDLT. After kMaxConsecutiveOutliers
 // rejections in a row the next measurement is let through (no lock-out).
-// A failed solve (Ceres FAILURE, non-finite result, singular information) is
-// rolled back: kNumericalFailure, estimate unchanged. Reaching max_iterations
-// is not a failure here: the fixed iteration budget is the real-time contract.
+// A solve that does not converge within max_iterations (Ceres NO_CONVERGENCE:
+// the fixed iteration budget is the real-time contract), fails (FAILURE), or
+// gives a non-finite result or a singular information matrix is rolled back:
+// kNumericalFailure, the measurement dropped, the estimate exactly the previous
+// one (never the unconverged iterate). Converged means Ceres' CONVERGENCE or
+// the QuadraticModelExact stop below (USER_SUCCESS).
 
 #include <ceres/ceres.h>
 
@@ -327,8 +330,9 @@ class FixedLagSmoother final : public Estimator {
       ceres::Solve(solver_options_, problem_.get(), &summary);
       problem_->SetParameterBlockVariable(&k_);
     }
-    bool ok = summary.termination_type != ceres::FAILURE && std::isfinite(summary.final_cost) &&
-              std::isfinite(k_);
+    bool ok = (summary.termination_type == ceres::CONVERGENCE ||
+               summary.termination_type == ceres::USER_SUCCESS) &&
+              std::isfinite(summary.final_cost) && std::isfinite(k_);
     for (int i = 0; ok && i < count_; ++i) {
       ok = Eigen::Map<const Vec6>(node(i).x.data()).allFinite();
     }

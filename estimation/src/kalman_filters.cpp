@@ -1,8 +1,9 @@
-// ekf-ballistic, ekf-drag, ekf-drag-k: (extended) Kalman filters of the ball
-// state from position measurements, world frame ENU, SI units.
+// ekf-ballistic, ekf-drag, ekf-drag-k, ekf-drag-magnus: (extended) Kalman
+// filters of the ball state from position measurements, world frame ENU, SI units.
 //
-// State and covariance layout (the predictor's): x = [p (3), v (3)] or, for
-// ekf-drag-k, [p, v, k] with the drag parameter k [1/m].
+// State and covariance layout (the predictor's): x = [p (3), v (3)]; for
+// ekf-drag-k [p, v, k] with the drag parameter k [1/m]; for ekf-drag-magnus
+// [p, v, k, w] with the spin w [rad/s] (world frame, constant in flight).
 //
 // Process model: the FlightModel (CommonOptions::model) integrated over the
 // measurement interval dt with equal rk4 sub-steps no longer than
@@ -11,18 +12,23 @@
 //                  mean are written in closed form (rk4 is exact for it).
 //   ekf-drag       a = g - k(|v|)|v| v with the model's drag (Morrison Cd by default).
 //   ekf-drag-k     a = g - k |v| v with k from the state; k is a random walk.
+//   ekf-drag-magnus a = g - k |v| v + c_M w x v (FlightModel's Magnus term,
+//                  c_M = magnus_coefficient), k and w random walks. The spin
+//                  component along v does not act on the ball: only its prior
+//                  (spin_sigma) bounds it.
 // The Jacobian F of the discrete step is obtained by automatic
-// differentiation (ceres::Jet seeded on v, and k) of that very rk4 step.
+// differentiation (ceres::Jet seeded on v, and k, w) of that very rk4 step.
 // Process noise: continuous white acceleration of PSD q per axis
 // (accel_noise_psd) with its exact discrete covariance on [p, v],
 //   Q = q [dt^3/3 I, dt^2/2 I; dt^2/2 I, dt I],
-// plus k_noise_psd * dt on k.
+// plus k_noise_psd * dt on k and spin_noise_psd * dt on each spin component.
 //
 // Initialisation (two-point): the first measurement of a track only stores it
 // (kInitializing); the second sets p and v by difference with the covariance
 // of recursive_estimator_support.hpp (exact from R1, R2, raised to
 // initial_velocity_sigma per velocity axis); k starts at k_initial with
-// variance k_sigma^2. No gate on the second point (nothing to gate against).
+// variance k_sigma^2, w at zero with variance spin_sigma^2 per axis. No gate
+// on the second point (nothing to gate against).
 // ekf-drag-k keeps k >= 0 by projecting the updated mean (covariance kept).
 //
 // Update (H = [I 0]): S = H P H^T + R factorised by LLT (never inverted);
@@ -30,7 +36,8 @@
 // the state untouched); K^T = S^-1 H P; Joseph form
 //   P+ = (I - K H) P (I - K H)^T + K R K^T (products formed with H's
 // structure: O(n^2) instead of O(n^3)), then symmetrised.
-// S not positive definite or a non-finite result: kNumericalFailure, state kept.
+// S not positive definite, a non-finite result or a P+ that rounding left not
+// positive definite (detail::is_positive_definite): kNumericalFailure, state kept.
 
 #include <ceres/jet.h>
 
@@ -200,6 +207,80 @@ struct DragKProcess {
   double q_;
 };
 
+struct DragMagnusProcess {
+  static constexpr int kDim = 10;
+  static constexpr const char* kName = "ekf-drag-magnus";
+  using State = Eigen::Matrix<double, kDim, 1>;
+  using Jacobian = Eigen::Matrix<double, kDim, kDim>;
+  // Seeded on v (0..2), k (3) and w (4..6); the 8th slot pads to SIMD packets.
+  using Jet = ceres::Jet<double, 8>;
+
+  explicit DragMagnusProcess(const EstimatorConfig& config)
+      : model_(config.common.model),
+        max_substep_s_(config.kalman.max_substep_s),
+        k_initial_(config.kalman.k_initial),
+        k_variance_(config.kalman.k_sigma * config.kalman.k_sigma),
+        k_noise_psd_(config.kalman.k_noise_psd),
+        spin_variance_(config.kalman.spin_sigma * config.kalman.spin_sigma),
+        spin_noise_psd_(config.kalman.spin_noise_psd),
+        q_(config.kalman.accel_noise_psd) {}
+
+  Eigen::Vector3d acceleration(const State& x) const {
+    return model_.acceleration_with_k(Eigen::Vector3d(x.segment<3>(3)), x(6),
+                                      Eigen::Vector3d(x.segment<3>(7)));
+  }
+
+  bool predict(const State& x, double dt, State& x_next, Jacobian& F) const {
+    Vector3<Jet> p;
+    Vector3<Jet> v;
+    Vector3<Jet> spin;
+    for (int i = 0; i < 3; ++i) {
+      p(i) = Jet(x(i));
+      v(i) = Jet(x(i + 3), i);
+      spin(i) = Jet(x(i + 7), i + 4);
+    }
+    const Jet k(x(6), 3);
+    detail::integrate_flight(p, v, dt, detail::substep_count(dt, max_substep_s_),
+                             [&](const Vector3<Jet>& velocity) {
+                               return model_.acceleration_with_k(velocity, k, spin);
+                             });
+    F.setIdentity();
+    for (int i = 0; i < 3; ++i) {
+      x_next(i) = p(i).a;
+      x_next(i + 3) = v(i).a;
+      F.block<1, 7>(i, 3) = p(i).v.head<7>().transpose();
+      F.block<1, 7>(i + 3, 3) = v(i).v.head<7>().transpose();
+    }
+    x_next.tail<4>() = x.tail<4>();
+    return x_next.allFinite() && F.allFinite();
+  }
+  void add_process_noise(Jacobian& P, double dt) const {
+    detail::add_white_acceleration_noise(P, q_, dt);
+    P(6, 6) += k_noise_psd_ * dt;
+    P.bottomRightCorner<3, 3>().diagonal().array() += spin_noise_psd_ * dt;
+  }
+  void start_extra(State& x, Jacobian& P) const {
+    x(6) = k_initial_;
+    P(6, 6) = k_variance_;
+    x.tail<3>().setZero();
+    P.bottomRightCorner<3, 3>().diagonal().setConstant(spin_variance_);
+  }
+  void constrain(State& x) const { x(6) = std::max(x(6), 0.0); }
+  void fill_estimate(const State& x, Estimate& estimate) const {
+    estimate.drag_k = x(6);
+    estimate.spin_world = x.tail<3>();
+  }
+
+  prediction::FlightModel model_;
+  double max_substep_s_;
+  double k_initial_;
+  double k_variance_;
+  double k_noise_psd_;
+  double spin_variance_;
+  double spin_noise_psd_;
+  double q_;
+};
+
 // ---------------------------------------------------------------------------
 template <typename Process>
 class KalmanFilterEstimator final : public Estimator {
@@ -250,6 +331,7 @@ class KalmanFilterEstimator final : public Estimator {
   }
 
   std::string name() const override { return Process::kName; }
+  bool is_filter() const override { return true; }
 
  private:
   void start_track(const Measurement& measurement) {
@@ -278,6 +360,7 @@ class KalmanFilterEstimator final : public Estimator {
     x_.template segment<3>(3) = start.v_world;
     P_.template topLeftCorner<6, 6>() = start.covariance;
     process_.start_extra(x_, P_);
+    if (!detail::is_positive_definite(P_)) return false;
     t_s_ = second.t_s;
     initialised_ = true;
     clock_.accept(second.t_s);
@@ -327,7 +410,9 @@ class KalmanFilterEstimator final : public Estimator {
     const Covariance M = P_pred - K * P_pred.template topRows<3>();
     Covariance P_new = M - M.template leftCols<3>() * K_transpose + K * (R * K_transpose);
     P_new = 0.5 * (P_new + P_new.transpose()).eval();
-    if (!x_new.allFinite() || !P_new.allFinite()) {
+    // Rounding can still cost definiteness when P spans many decades (absurd
+    // streams): such an update is refused, so the covariance stays SPD.
+    if (!x_new.allFinite() || !detail::is_positive_definite(P_new)) {
       result.status = UpdateStatus::kNumericalFailure;
       return;
     }
@@ -363,6 +448,9 @@ std::unique_ptr<Estimator> make_ekf_drag(const EstimatorConfig& config) {
 }
 std::unique_ptr<Estimator> make_ekf_drag_k(const EstimatorConfig& config) {
   return std::make_unique<KalmanFilterEstimator<DragKProcess>>(config);
+}
+std::unique_ptr<Estimator> make_ekf_drag_magnus(const EstimatorConfig& config) {
+  return std::make_unique<KalmanFilterEstimator<DragMagnusProcess>>(config);
 }
 }  // namespace detail
 

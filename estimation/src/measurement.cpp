@@ -1,6 +1,21 @@
 #include "intercept/estimation/measurement.hpp"
 
+#include <Eigen/Cholesky>
+
+#include <cmath>
+
 namespace intercept::estimation {
+
+bool is_admissible(const Measurement& measurement) {
+  if (!std::isfinite(measurement.t_s) || !measurement.p_world.allFinite() ||
+      !measurement.R.allFinite()) {
+    return false;
+  }
+  const Eigen::Matrix3d& R = measurement.R;
+  const double scale = R.cwiseAbs().maxCoeff();
+  if (!(scale > 0.0) || (R - R.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) return false;
+  return Eigen::LLT<Eigen::Matrix3d>(R).info() == Eigen::Success;
+}
 
 prediction::BallState Estimate::to_ball_state() const {
   prediction::BallState state;

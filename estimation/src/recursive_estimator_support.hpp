@@ -8,6 +8,7 @@
 //   - the two-point initialisation of [p, v].
 // World frame ENU, SI units.
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -19,12 +20,6 @@
 
 namespace intercept::estimation::detail {
 
-/// True when t, p and R are all finite.
-inline bool is_finite(const Measurement& measurement) {
-  return std::isfinite(measurement.t_s) && measurement.p_world.allFinite() &&
-         measurement.R.allFinite();
-}
-
 /// What to do with a measurement, from its values and the time of the last
 /// accepted one. Tested in this order: not finite, stale (t <= last), gap
 /// (t - last > gap_reset_s), first of a track, continuation.
@@ -33,7 +28,7 @@ enum class Admission { kNotFinite, kStale, kGapRestart, kFirst, kContinue };
 class MeasurementClock {
  public:
   Admission admit(const Measurement& measurement, double gap_reset_s) const {
-    if (!is_finite(measurement)) return Admission::kNotFinite;
+    if (!is_admissible(measurement)) return Admission::kNotFinite;
     if (!started_) return Admission::kFirst;
     if (!(measurement.t_s > last_t_s_)) return Admission::kStale;
     if (measurement.t_s - last_t_s_ > gap_reset_s) return Admission::kGapRestart;
@@ -72,6 +67,21 @@ std::optional<UpdateStatus> settle_admission(Admission admission, const Measurem
       break;
   }
   return std::nullopt;
+}
+
+/// True when the symmetric P has a positive diagonal and its correlation matrix
+/// C = D^-1/2 P D^-1/2 (D = diag P) has a Cholesky factor L with every L_ii^2
+/// (a variable's variance left unexplained by the ones before it, as a fraction
+/// of its own) above 1e-10: positive definite with a margin over rounding, in a
+/// sense that does not depend on the units or the spread of the variances.
+template <typename Matrix>
+bool is_positive_definite(const Matrix& P) {
+  if (!P.allFinite() || !(P.diagonal().array() > 0.0).all()) return false;
+  const auto d = P.diagonal().cwiseSqrt().cwiseInverse().eval();
+  const Matrix C = d.asDiagonal() * P * d.asDiagonal();
+  const Eigen::LLT<Matrix> llt(C);
+  constexpr double kMinPivotSqrt = 1e-5;  // sqrt(1e-10)
+  return llt.info() == Eigen::Success && llt.matrixLLT().diagonal().minCoeff() > kMinPivotSqrt;
 }
 
 /// B <- S^-1 B for a 3x3 symmetric positive-definite S = L L^T given its lower

@@ -191,16 +191,10 @@ double normalised_residual(const WindowFit& fit, const Observation& o) {
 
 class Segmenter {
  public:
-  Segmenter(const Track& track, const SegmentationOptions& options)
+  // `noise`: the per-axis sigma of samples without their own (noise_sigma_m).
+  Segmenter(const Track& track, const SegmentationOptions& options, const Eigen::Vector3d& noise)
       : track_(track), options_(options), model_(options.model) {
-    Eigen::Vector3d sigma = Eigen::Vector3d::Constant(options.noise_sigma_m);
-    if (!(options.noise_sigma_m > 0.0) && !track.has_sigma()) {
-      sigma = estimate_noise_sigma(track, options.max_gap_s);
-      for (int a = 0; a < 3; ++a) {
-        if (!std::isfinite(sigma[a])) sigma[a] = 2e-3;  // too few samples to estimate
-        sigma[a] = std::max(sigma[a], options.min_noise_sigma_m);
-      }
-    }
+    const Eigen::Vector3d sigma = noise;
     const double model2 = options.model_sigma_m * options.model_sigma_m;
     observations_.resize(track.size());
     for (std::size_t i = 0; i < track.size(); ++i) {
@@ -348,6 +342,19 @@ class Segmenter {
   std::vector<Observation> observations_;
 };
 
+// The sigma of samples without sx, sy, sz: noise_sigma_m, or estimated from the track.
+Eigen::Vector3d default_noise(const Track& track, const SegmentationOptions& options) {
+  Eigen::Vector3d sigma = Eigen::Vector3d::Constant(options.noise_sigma_m);
+  if (!(options.noise_sigma_m > 0.0) && !track.has_sigma()) {
+    sigma = estimate_noise_sigma(track, options.max_gap_s);
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(sigma[a])) sigma[a] = 2e-3;  // too few samples to estimate
+      sigma[a] = std::max(sigma[a], options.min_noise_sigma_m);
+    }
+  }
+  return sigma;
+}
+
 template <typename V>
 void require(bool ok, const char* field, const char* rule, V value) {
   if (!ok) {
@@ -393,6 +400,8 @@ const char* to_string(SegmentEnd end) {
       return "gap";
     case SegmentEnd::kTrackEnd:
       return "track-end";
+    case SegmentEnd::kSampleCap:
+      return "sample-cap";
   }
   return "?";
 }
@@ -414,7 +423,79 @@ std::vector<FlightSegment> segment_free_flights(const Track& track,
   options.validate();
   track.validate();
   if (track.size() < static_cast<std::size_t>(options.min_fit_samples)) return {};
-  return Segmenter(track, options).run();
+  return Segmenter(track, options, default_noise(track, options)).run();
+}
+
+void SegmentStreamOptions::validate(const SegmentationOptions& segmentation) const {
+  const auto floor = std::max<std::size_t>(
+      64, 8 * static_cast<std::size_t>(std::max(segmentation.min_segment_samples, 0)));
+  if (max_block_samples < floor) {
+    std::ostringstream msg;
+    msg << "segmentation: max_block_samples must be >= " << floor << ", got " << max_block_samples;
+    throw Error(msg.str());
+  }
+}
+
+SegmentStreamStats stream_free_flights(TrackReader& reader, const SegmentationOptions& options,
+                                       const SegmentStreamOptions& stream,
+                                       const SegmentBlockHandler& on_block) {
+  options.validate();
+  stream.validate(options);
+  const std::size_t cap = stream.max_block_samples;
+  const std::size_t half = cap / 2;
+  // Samples re-scanned at the start of the next block when no segment is held
+  // back: room for a segment that starts there and is too short to show yet.
+  const std::size_t tail = 2 * static_cast<std::size_t>(options.min_segment_samples) +
+                           static_cast<std::size_t>(options.confirm_samples) +
+                           static_cast<std::size_t>(options.max_refine_samples);
+  SegmentStreamStats stats;
+  Track block;
+  block.source = reader.source();
+  block.samples.reserve(cap);
+  std::optional<Eigen::Vector3d> noise;
+  bool end_of_stream = false;
+  while (!end_of_stream) {
+    while (block.samples.size() < cap) {
+      std::optional<TrackSample> sample = reader.next();
+      if (!sample) {
+        end_of_stream = true;
+        break;
+      }
+      block.samples.push_back(*sample);
+      ++stats.samples;
+    }
+    if (block.samples.empty()) break;
+    if (!noise) noise = default_noise(block, options);
+    std::vector<FlightSegment> segments;
+    if (block.size() >= static_cast<std::size_t>(options.min_fit_samples)) {
+      segments = Segmenter(block, options, *noise).run();
+    }
+    ++stats.blocks;
+    std::size_t keep_from = block.size();  // first sample of the next block
+    if (!end_of_stream) {
+      keep_from = cap - tail;
+      if (!segments.empty()) {
+        FlightSegment& last = segments.back();
+        if (last.begin >= half) {
+          keep_from = last.begin;  // held back: segmented again, whole, in the next block
+          segments.pop_back();
+        } else if (last.end_reason == SegmentEnd::kTrackEnd) {
+          last.end_reason = SegmentEnd::kSampleCap;  // longer than half a block: split
+          keep_from = last.end;
+          ++stats.split_segments;
+        } else {
+          keep_from = std::max(last.end, cap - tail);
+        }
+      }
+    }
+    stats.segments += segments.size();
+    on_block(block, segments);
+    block.samples.erase(block.samples.begin(),
+                        block.samples.begin() + static_cast<std::ptrdiff_t>(keep_from));
+  }
+  reader.require_rows();
+  if (options.noise_sigma_m > 0.0 || !reader.has_sigma()) stats.noise_sigma_m = noise;
+  return stats;
 }
 
 std::vector<Measurement> segment_measurements(const Track& track, const FlightSegment& segment,

@@ -77,6 +77,44 @@ std::string format_double(double value) {
   return std::string(buffer.data(), result.ptr);
 }
 
+const char* delimiter_name(char delimiter) {
+  switch (delimiter) {
+    case ',':
+      return "','";
+    case ';':
+      return "';'";
+    case '\t':
+      return "tab";
+    case '|':
+      return "'|'";
+    default:
+      return "spaces";
+  }
+}
+
+// A delimiter-like character in `text` that is not the file's `delimiter`
+// ('\0' if none): another of ',', ';', tab, or '|'. Tabs pad the fields of
+// ',' and ';' files, so inside a whole row they count only with `tabs_count`.
+char foreign_delimiter(std::string_view text, char delimiter, bool tabs_count = true) {
+  for (const char c : {',', ';', '\t', '|'}) {
+    if (c == delimiter || (delimiter == ' ' && c == '\t')) continue;
+    if (c == '\t' && !tabs_count) continue;
+    if (text.find(c) != std::string_view::npos) return c;
+  }
+  return '\0';
+}
+
+// " (the row holds ';' but the file's delimiter is ','; ...)" or empty.
+std::string delimiter_hint(std::string_view text, char delimiter) {
+  const char c = foreign_delimiter(text, delimiter, delimiter == '\t' || delimiter == ' ');
+  if (c == '\0') return {};
+  std::string hint = std::string(" (this holds ") + delimiter_name(c) +
+                     " but the header's delimiter is " + delimiter_name(delimiter) +
+                     ": one delimiter per file";
+  if (c == ',') hint += "; numbers take a decimal point, not a comma";
+  return hint + ")";
+}
+
 // Thrown inside a row and either rethrown as an Error or counted as skipped.
 struct RowError {
   std::string what;
@@ -182,6 +220,18 @@ TrackReader::TrackReader(std::istream& in, std::string source, const ReadOptions
   std::vector<std::string_view> fields;
   split(view, delimiter_, fields);
   field_count_ = fields.size();
+  if (fields.size() == 1) {
+    fail("header: one single column '" + std::string(fields[0]) +
+         "': the delimiter is not one of ',', ';', tab or spaces (required columns: t,x,y,z)");
+  }
+  for (const std::string_view field : fields) {
+    const char c = foreign_delimiter(field, delimiter_);
+    if (c != '\0') {
+      fail("header: column '" + std::string(field) + "' holds " + delimiter_name(c) +
+           " but the header's delimiter is " + delimiter_name(delimiter_) +
+           " (one delimiter per file: ',', ';', tab or spaces)");
+    }
+  }
   std::vector<std::string> names;
   for (std::size_t c = 0; c < fields.size(); ++c) {
     const std::string name = lower(fields[c]);
@@ -237,15 +287,27 @@ void TrackReader::fail(const std::string& what) const {
   throw Error(msg.str());
 }
 
+void TrackReader::require_rows() const {
+  if (stats_.rows_read > 0) return;
+  std::ostringstream msg;
+  if (stats_.rows_skipped == 0) {
+    msg << source_ << ":1: header only: no data rows";
+  } else {
+    msg << stats_.first_skipped << " (no good data rows: all " << stats_.rows_skipped
+        << " skipped)";
+  }
+  throw Error(msg.str());
+}
+
 std::optional<TrackSample> TrackReader::next() {
-  std::vector<std::string_view> fields;
-  fields.reserve(field_count_);
+  std::vector<std::string_view>& fields = fields_;
   while (read_line(line_)) {
     try {
       split(line_, delimiter_, fields);
       if (fields.size() != field_count_) {
         std::ostringstream msg;
-        msg << "expected " << field_count_ << " fields (as the header), got " << fields.size();
+        msg << "expected " << field_count_ << " fields (as the header), got " << fields.size()
+            << delimiter_hint(line_, delimiter_);
         throw RowError{msg.str()};
       }
       const auto number = [&](int column, const char* name) {
@@ -253,7 +315,7 @@ std::optional<TrackSample> TrackReader::next() {
         double value = 0.0;
         if (!parse_double(field, value)) {
           throw RowError{std::string("column '") + name + "': expected a number, got '" +
-                         std::string(field) + "'"};
+                         std::string(field) + "'" + delimiter_hint(field, delimiter_)};
         }
         if (!std::isfinite(value)) {
           throw RowError{std::string("column '") + name + "': value must be finite, got '" +
@@ -310,17 +372,20 @@ Track read_track(std::istream& in, const std::string& source, const ReadOptions&
   track.source = source;
   while (std::optional<TrackSample> sample = reader.next()) track.samples.push_back(*sample);
   if (stats) *stats = reader.stats();
-  if (track.samples.empty()) {
-    std::ostringstream msg;
-    if (reader.stats().rows_skipped == 0) {
-      msg << source << ":1: header only: no data rows";
-    } else {
-      msg << reader.stats().first_skipped << " (no good data rows: all "
-          << reader.stats().rows_skipped << " skipped)";
-    }
-    throw Error(msg.str());
-  }
+  reader.require_rows();
   return track;
+}
+
+ReadStats scan_track(const std::string& path, const ReadOptions& options) {
+  std::ifstream in(path);
+  if (!in) {
+    throw Error(path + ": cannot open the track file (" + std::strerror(errno) + ")");
+  }
+  TrackReader reader(in, path, options);
+  while (reader.next()) {
+  }
+  reader.require_rows();
+  return reader.stats();
 }
 
 Track read_track(const std::string& path, const ReadOptions& options, ReadStats* stats) {

@@ -338,12 +338,8 @@ bool is_finite(const Measurement& measurement) {
 }
 
 bool whiten(const Measurement& measurement, WhitenedMeasurement& out) {
-  if (!is_finite(measurement)) return false;
-  const Eigen::Matrix3d& R = measurement.R;
-  const double scale = R.cwiseAbs().maxCoeff();
-  if (!(scale > 0.0) || (R - R.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) return false;
-  const Eigen::LLT<Eigen::Matrix3d> llt(R);
-  if (llt.info() != Eigen::Success) return false;
+  if (!is_admissible(measurement)) return false;
+  const Eigen::LLT<Eigen::Matrix3d> llt(measurement.R);
   const Eigen::Matrix3d W = llt.matrixL().solve(Eigen::Matrix3d::Identity());
   if (!W.allFinite()) return false;
   out.t_s = measurement.t_s;

@@ -133,6 +133,7 @@ class UkfDragEstimator final : public Estimator {
   }
 
   std::string name() const override { return "ukf-drag"; }
+  bool is_filter() const override { return true; }
 
  private:
   void start_track(const Measurement& measurement) {
@@ -145,7 +146,9 @@ class UkfDragEstimator final : public Estimator {
     const Eigen::Vector3d v_guess = detail::difference_velocity(first_, second);
     const detail::TwoPointStart start = detail::two_point_start(
         first_, second, model_.acceleration(v_guess), accel_noise_psd_, initial_velocity_sigma_);
-    if (!start.v_world.allFinite() || !start.covariance.allFinite()) return false;
+    if (!start.v_world.allFinite() || !detail::is_positive_definite(start.covariance)) {
+      return false;
+    }
     const Eigen::LLT<Factor> llt(start.covariance);
     if (llt.info() != Eigen::Success) return false;
     x_.head<3>() = start.p_world;
@@ -264,7 +267,10 @@ class UkfDragEstimator final : public Estimator {
     joseph.leftCols<kDim>() = A * S_pred;
     joseph.rightCols<3>() = K * R_sqrt;
     Factor S_new;
-    if (!lower_factor_of(joseph, S_new) || !x_new.allFinite() || !S_new.allFinite()) {
+    // The factor keeps S S^T positive semi-definite; refuse one whose product
+    // rounding leaves singular (absurd streams), as the EKFs do.
+    if (!lower_factor_of(joseph, S_new) || !x_new.allFinite() || !S_new.allFinite() ||
+        !detail::is_positive_definite(Factor(S_new * S_new.transpose()))) {
       result.status = UpdateStatus::kNumericalFailure;
       return;
     }

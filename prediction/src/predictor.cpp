@@ -300,6 +300,15 @@ template <typename Accel>
       path.clear();
       return PredictStatus::kDiverged;
     }
+    // Drag only slows the ball and the Magnus force only turns it, so over a
+    // step the speed grows by at most |g| h (plus rounding, and 1% for the explicit
+    // Euler step's growth on a rotation). A step that gains more is the
+    // integrator's instability (k |v| h >> 1, e.g. 1e9 m/s under drag), whose
+    // finite result is garbage: diverged.
+    if (v_next.norm() > 1.01 * v.norm() + 2.0 * std::abs(model.gravity()) * step + 1e-9) {
+      path.clear();
+      return PredictStatus::kDiverged;
+    }
 
     if (!horizon_rule) {
       const double g_prev = plane_value(stop, p);

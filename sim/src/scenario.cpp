@@ -212,7 +212,7 @@ Scenario scenario_throw(std::uint64_t seed, Rng& rng) {
 
 std::vector<std::string> scenario_names() { return {"A", "B", "C", "D", "E", "plane", "throw"}; }
 
-std::string default_estimator() { return "ekf-drag-k"; }
+std::string default_estimator() { return "ekf-drag-magnus"; }
 
 Scenario make_scenario(const std::string& name, std::uint64_t seed) {
   Rng rng = Rng(seed).split(kGeometryStream);

@@ -21,11 +21,7 @@ CommandResult intercept_cli(const std::vector<std::string>& args) {
 }
 
 void expect_usage_error(const std::vector<std::string>& args, const std::string& mentions) {
-  const CommandResult result = intercept_cli(args);
-  EXPECT_EQ(result.exit_code, 2) << result.out << result.err;
-  EXPECT_EQ(result.err.rfind("error:", 0), 0u) << result.err;
-  EXPECT_NE(result.err.find(mentions), std::string::npos) << result.err;
-  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1) << result.err;
+  testing::expect_usage_error(INTERCEPT_CLI, args, mentions);
 }
 
 TEST(CliScenario, PrintsTheContractFieldsAndWritesTheLog) {
@@ -41,7 +37,7 @@ TEST(CliScenario, PrintsTheContractFieldsAndWritesTheLog) {
   }
   EXPECT_EQ(doc["scenario"], "D");
   EXPECT_EQ(doc["planner"], "shortest");
-  EXPECT_EQ(doc["estimator"], "ekf-drag-k");
+  EXPECT_EQ(doc["estimator"], "ekf-drag-magnus");
   EXPECT_EQ(doc["seed"], 3);
   // log.csv: a header and one row per delivered frame
   std::ifstream log(dir + "/log.csv");

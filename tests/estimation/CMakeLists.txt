@@ -10,4 +10,6 @@ intercept_add_test_suite(intercept_estimation_tests SOURCES
   test_segmentation.cpp
   test_recorded_tracks.cpp
   test_evaluation.cpp
+  test_bad_input.cpp
+  test_filter_robustness.cpp
   LIBS intercept_test_tracks)

@@ -38,7 +38,7 @@ using testing::identical;
 TEST(EstimatorRegistry, ListsTheRecursiveEstimators) {
   const std::vector<std::string> names = estimator_names();
   for (const char* required :
-       {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ukf-drag"}) {
+       {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ekf-drag-magnus", "ukf-drag"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), required), names.end()) << required;
   }
 }

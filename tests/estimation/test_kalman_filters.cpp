@@ -1,4 +1,4 @@
-// ekf-ballistic, ekf-drag, ekf-drag-k through the public API (make_estimator),
+// ekf-ballistic, ekf-drag, ekf-drag-k, ekf-drag-magnus through the public API (make_estimator),
 // driven by synthetic tracks from the prediction module.
 
 #include <gtest/gtest.h>
@@ -34,12 +34,32 @@ std::string readable_test_name(const ::testing::TestParamInfo<std::string>& para
 
 using testing::SyntheticTrackOptions;
 
-// The truth model each filter assumes: gravity only, Morrison drag, or a constant k.
+// The truth model each filter assumes: gravity only, Morrison drag, or a constant k
+// (ekf-drag-magnus: a constant k and the spin of own_truth_spin).
 prediction::FlightModel::Options own_truth_model(const std::string& name) {
   prediction::FlightModel::Options truth;  // Morrison, the estimators' default model
   if (name == "ekf-ballistic") truth.drag = prediction::DragModel::direct_k(0.0);
-  if (name == "ekf-drag-k") truth.drag = prediction::DragModel::direct_k(0.15);
+  if (name == "ekf-drag-k" || name == "ekf-drag-magnus") {
+    truth.drag = prediction::DragModel::direct_k(0.15);
+  }
   return truth;
+}
+
+// A spin of the size the filter's prior allows (about one sigma per axis).
+Eigen::Vector3d own_truth_spin(const std::string& name) {
+  return name == "ekf-drag-magnus" ? Eigen::Vector3d(30.0, -50.0, 40.0)
+                                   : Eigen::Vector3d::Zero().eval();
+}
+
+// The estimate as the state vector [p, v, k?, w?] of its covariance's layout.
+Eigen::VectorXd state_vector(const Estimate& estimate) {
+  const auto n = estimate.covariance.rows();
+  Eigen::VectorXd x(n);
+  x.head<3>() = estimate.p_world;
+  x.segment<3>(3) = estimate.v_world;
+  if (n >= 7) x(6) = *estimate.drag_k;
+  if (n == 10) x.tail<3>() = *estimate.spin_world;
+  return x;
 }
 
 // ---------------------------------------------------------------------------
@@ -123,6 +143,80 @@ TEST(EkfDragK, DragParameterStaysNonNegativeOnADragFreeTruth) {
 }
 
 // ---------------------------------------------------------------------------
+// ekf-drag-magnus: spin about the horizontal axis perpendicular to a brisk
+// throw (the observable component: it stays perpendicular to v all along).
+SyntheticTrackOptions spinning_throw(std::uint32_t seed, double spin_rad_s) {
+  SyntheticTrackOptions options;
+  options.v0_world = Eigen::Vector3d(7.0, 2.0, 4.0);
+  options.duration_s = 0.3;
+  options.seed = seed;
+  const Eigen::Vector3d side =
+      Eigen::Vector3d(-options.v0_world.y(), options.v0_world.x(), 0.0).normalized();
+  options.spin_world = spin_rad_s * side;
+  return options;
+}
+
+TEST(EkfDragMagnus, RecoversSpinPerpendicularToTheFlight) {
+  // GIVEN 0.3 s tracks (200 Hz, 2 mm) of a 8.3 m/s throw with 100 rad/s of side spin, k = 0.15,
+  // and the filter told the truth has no random acceleration or spin drift
+  EstimatorConfig config;
+  config.kalman.accel_noise_psd = 0.0;
+  config.kalman.spin_noise_psd = 0.0;
+  for (std::uint32_t seed = 1; seed <= 5; ++seed) {
+    const SyntheticTrackOptions options = spinning_throw(seed, 100.0);
+    const Eigen::Vector3d axis = options.spin_world.normalized();
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    // WHEN ekf-drag-magnus has seen them
+    const auto filter = make_estimator("ekf-drag-magnus", config);
+    for (const Measurement& m : track.measurements) filter->update(m);
+    const auto estimate = filter->estimate();
+    ASSERT_TRUE(estimate.has_value());
+    ASSERT_TRUE(estimate->spin_world.has_value());
+    ASSERT_EQ(estimate->covariance.rows(), 10);
+    // THEN the side spin is within 10 % and 4 sigma of the truth, and k within 10 %
+    const double spin = estimate->spin_world->dot(axis);
+    const double sigma = std::sqrt(axis.dot(estimate->covariance.block<3, 3>(7, 7) * axis));
+    std::cout << "[ measured ] ekf-drag-magnus seed " << seed << ": side spin " << spin
+              << " rad/s (sigma " << sigma << "), k " << *estimate->drag_k << "\n";
+    EXPECT_NEAR(spin, 100.0, 10.0) << "seed " << seed;
+    EXPECT_LT(std::abs(spin - 100.0), 4.0 * sigma) << "seed " << seed;
+    EXPECT_NEAR(*estimate->drag_k, 0.15, 0.1 * 0.15) << "seed " << seed;
+  }
+}
+
+TEST(EkfDragMagnus, PredictsASpinningBallBetterThanEkfDragK) {
+  // GIVEN 0.3 s of a throw with 60 rad/s of side spin, and its truth 0.4 s later
+  double magnus_error = 0.0, drag_k_error = 0.0;
+  for (std::uint32_t seed = 1; seed <= 10; ++seed) {
+    SyntheticTrackOptions options = spinning_throw(seed, 60.0);
+    options.duration_s = 0.7;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    const std::size_t observed = 60;  // t = 0.3 s
+    const prediction::PathPoint& later = track.truth.back();
+    for (const std::string name : {"ekf-drag-magnus", "ekf-drag-k"}) {
+      // WHEN each filter has seen 0.3 s and predicts to the end of the track with its own k and w
+      const auto filter = make_estimator(name);
+      for (std::size_t i = 0; i <= observed; ++i) filter->update(track.measurements[i]);
+      const auto estimate = filter->estimate();
+      ASSERT_TRUE(estimate.has_value()) << name;
+      prediction::PredictorOptions predictor_options;
+      predictor_options.integrator = prediction::IntegratorKind::kRk4;
+      predictor_options.stop = prediction::StopRule::horizon(later.t_s - estimate->t_s);
+      const prediction::Predictor predictor(prediction::FlightModel(EstimatorConfig{}.common.model),
+                                            predictor_options);
+      prediction::BallState state = estimate->to_ball_state();
+      state.covariance.resize(0, 0);
+      const double error = (predictor.predict(state).final().p_world - later.p_world).norm();
+      (name == "ekf-drag-k" ? drag_k_error : magnus_error) += error / 10.0;
+    }
+  }
+  // THEN modelling the spin at least halves the mean prediction error
+  std::cout << "[ measured ] mean error 0.4 s ahead of a 60 rad/s spinning throw: ekf-drag-magnus "
+            << magnus_error << " m, ekf-drag-k " << drag_k_error << " m\n";
+  EXPECT_LT(magnus_error, 0.5 * drag_k_error);
+}
+
+// ---------------------------------------------------------------------------
 // Consistency: average NEES over 200 Monte-Carlo runs of the filter's own
 // model and noise inside the two-sided 95 % chi-square band.
 class EkfConsistency : public ::testing::TestWithParam<std::string> {};
@@ -134,6 +228,7 @@ TEST_P(EkfConsistency, AverageNeesInsideTheChiSquareBand) {
   const EstimatorConfig config;
   SyntheticTrackOptions options;
   options.truth = own_truth_model(name);
+  options.spin_world = own_truth_spin(name);
   options.accel_noise_psd = config.kalman.accel_noise_psd;
   options.duration_s = 0.4;
   constexpr int kRuns = 200;
@@ -153,7 +248,8 @@ TEST_P(EkfConsistency, AverageNeesInsideTheChiSquareBand) {
 }
 
 INSTANTIATE_TEST_SUITE_P(OwnModel, EkfConsistency,
-                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k"),
+                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k",
+                                           "ekf-drag-magnus"),
                          readable_test_name);
 
 // ---------------------------------------------------------------------------
@@ -205,17 +301,15 @@ TEST_P(EkfLinearisation, PredictionMatchesFiniteDifferencesOfTheRk4Step) {
       prediction::BallState state;
       state.p_world = x.head<3>();
       state.v_world = x.segment<3>(3);
-      if (n == 7) state.drag_k = x(6);
+      if (n >= 7) state.drag_k = x(6);
+      if (n == 10) state.spin_world = x.tail<3>();
       const prediction::PathPoint end = predictor.predict(state).final();
       Eigen::VectorXd out = x;
       out.head<3>() = end.p_world;
       out.segment<3>(3) = end.v_world;
       return out;
     };
-    Eigen::VectorXd x0(n);
-    x0.head<3>() = prior->p_world;
-    x0.segment<3>(3) = prior->v_world;
-    if (n == 7) x0(6) = *prior->drag_k;
+    Eigen::VectorXd x0 = state_vector(*prior);
     const Eigen::VectorXd x_expected = propagate(x0);
     Eigen::MatrixXd F(n, n);
     for (int j = 0; j < n; ++j) {
@@ -232,7 +326,10 @@ TEST_P(EkfLinearisation, PredictionMatchesFiniteDifferencesOfTheRk4Step) {
       P_expected(i + 3, i) += q * dt * dt / 2.0;
       P_expected(i + 3, i + 3) += q * dt;
     }
-    if (n == 7) P_expected(6, 6) += config.kalman.k_noise_psd * dt;
+    if (n >= 7) P_expected(6, 6) += config.kalman.k_noise_psd * dt;
+    if (n == 10) {
+      P_expected.bottomRightCorner<3, 3>().diagonal().array() += config.kalman.spin_noise_psd * dt;
+    }
 
     // WHEN a measurement without information arrives dt later
     Measurement blind;
@@ -244,10 +341,7 @@ TEST_P(EkfLinearisation, PredictionMatchesFiniteDifferencesOfTheRk4Step) {
     ASSERT_TRUE(posterior.has_value());
 
     // THEN mean and covariance are the finite-difference prediction
-    Eigen::VectorXd x1(n);
-    x1.head<3>() = posterior->p_world;
-    x1.segment<3>(3) = posterior->v_world;
-    if (n == 7) x1(6) = *posterior->drag_k;
+    const Eigen::VectorXd x1 = state_vector(*posterior);
     EXPECT_VEC_NEAR(x1, x_expected, 1e-7) << name << " trial " << trial << " dt " << dt;
     const double scale = P_expected.cwiseAbs().maxCoeff();
     EXPECT_LT((posterior->covariance - P_expected).cwiseAbs().maxCoeff(), 1e-6 * scale)
@@ -258,7 +352,8 @@ TEST_P(EkfLinearisation, PredictionMatchesFiniteDifferencesOfTheRk4Step) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllEkfs, EkfLinearisation,
-                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k"),
+                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k",
+                                           "ekf-drag-magnus"),
                          readable_test_name);
 
 // ---------------------------------------------------------------------------
@@ -273,6 +368,7 @@ TEST_P(FilterLongRun, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
   // GIVEN 1e5 + 1 samples of one gap-free flight
   SyntheticTrackOptions options;
   options.truth = own_truth_model(name);
+  options.spin_world = own_truth_spin(name);
   options.accel_noise_psd = config.kalman.accel_noise_psd;
   options.duration_s = 500.0;
   options.truth_dt_s = 1e-3;
@@ -317,7 +413,8 @@ TEST_P(FilterLongRun, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllEkfs, FilterLongRun,
-                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k"),
+                         ::testing::Values("ekf-ballistic", "ekf-drag", "ekf-drag-k",
+                                           "ekf-drag-magnus"),
                          readable_test_name);
 
 // ---------------------------------------------------------------------------
@@ -335,7 +432,7 @@ TEST(RecursiveEstimators, EstimateGoesStraightIntoThePredictor) {
     return o;
   }());
   for (const std::string name :
-       {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ukf-drag"}) {
+       {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ekf-drag-magnus", "ukf-drag"}) {
     const auto estimator = make_estimator(name);
     for (std::size_t i = 0; i <= observed; ++i) estimator->update(track.measurements[i]);
     const auto estimate = estimator->estimate();
@@ -366,11 +463,12 @@ TEST(RecursiveEstimators, EstimateGoesStraightIntoThePredictor) {
 }
 
 // ---------------------------------------------------------------------------
-TEST(KalmanFilters, NonPositiveDefiniteInnovationIsANumericalFailureThatKeepsTheState) {
+TEST(KalmanFilters, NonPositiveDefiniteMeasurementCovarianceIsRefusedAndKeepsTheState) {
   SyntheticTrackOptions options;
   options.duration_s = 0.2;
   const testing::SyntheticTrack track = testing::make_synthetic_track(options);
-  for (const std::string name : {"ekf-ballistic", "ekf-drag", "ekf-drag-k", "ukf-drag"}) {
+  for (const std::string name :
+       {"ekf-ballistic", "ekf-drag", "ekf-drag-k", "ekf-drag-magnus", "ukf-drag"}) {
     // GIVEN a filter and its twin after 20 samples
     const auto subject = make_estimator(name);
     const auto twin = make_estimator(name);
@@ -378,11 +476,12 @@ TEST(KalmanFilters, NonPositiveDefiniteInnovationIsANumericalFailureThatKeepsThe
       subject->update(track.measurements[i]);
       twin->update(track.measurements[i]);
     }
-    // WHEN a measurement claims a negative-definite R (finite, but S is not PD)
+    // WHEN a measurement claims a negative-definite R (finite, but no covariance)
     Measurement broken = track.measurements[20];
     broken.R = -Eigen::Matrix3d::Identity();
-    // THEN it is a numerical failure and nothing changed
-    EXPECT_EQ(subject->update(broken).status, UpdateStatus::kNumericalFailure) << name;
+    // THEN it is refused as not admissible (is_admissible) and nothing changed
+    EXPECT_FALSE(is_admissible(broken));
+    EXPECT_EQ(subject->update(broken).status, UpdateStatus::kNotFinite) << name;
     EXPECT_TRUE(testing::identical(subject->estimate(), twin->estimate())) << name;
     for (std::size_t i = 20; i < track.measurements.size(); ++i) {
       EXPECT_EQ(subject->update(track.measurements[i]).status,

@@ -201,8 +201,42 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"time_decreasing", "t,x,y,z\n0,1,2,3\n0.2,1,2,3\n0.1,1,2,3\n",
                   "mem.csv:4:", "strictly increasing"},
         Malformed{"time_duplicate", "t,x,y,z\n0,1,2,3\n\n0,1,2,3\n", "mem.csv:4:", "repeats"},
-        Malformed{"sigma_zero", "t,x,y,z,sx,sy,sz\n0,1,2,3,0,1,1\n", "mem.csv:2:", "'sx'"}),
+        Malformed{"sigma_zero", "t,x,y,z,sx,sy,sz\n0,1,2,3,0,1,1\n", "mem.csv:2:", "'sx'"},
+        // Wrong or mixed delimiters: named, never a silent misparse.
+        Malformed{"rows_not_the_header_delimiter", "t;x;y;z\n0,1,2,3\n",
+                  "mem.csv:2:", "holds ',' but the header's delimiter is ';'"},
+        Malformed{"row_with_another_delimiter", "t,x,y,z\n0,1,2,3\n0.1;1;2;3\n",
+                  "mem.csv:3:", "holds ';' but the header's delimiter is ','"},
+        Malformed{"header_mixing_delimiters", "t,x;y,z\n0,1,2,3\n",
+                  "mem.csv:1:", "column 'x;y' holds ';'"},
+        Malformed{"header_tab_inside_comma", "t,x\ty,z\n0,1,2,3\n", "mem.csv:1:", "holds tab"},
+        Malformed{"unknown_delimiter_pipe", "t|x|y|z\n0|1|2|3\n",
+                  "mem.csv:1:", "one single column 't|x|y|z': the delimiter is not one of"},
+        Malformed{"unknown_delimiter_colon", "t:x:y:z\n0:1:2:3\n",
+                  "mem.csv:1:", "delimiter is not one of"},
+        Malformed{"pipe_in_comma_header", "t,x,y,z|w\n0,1,2,3\n", "mem.csv:1:", "holds '|'"},
+        Malformed{"decimal_comma", "t;x;y;z\n0;1,5;2;3\n",
+                  "mem.csv:2:", "column 'x': expected a number, got '1,5' (this holds ','"},
+        Malformed{"commas_in_a_space_file", "t x y z\n0 1 2 3\n0.1, 1, 2, 3\n",
+                  "mem.csv:3:", "delimiter is spaces"},
+        Malformed{"semicolons_in_a_tab_file", "t\tx\ty\tz\n0\t1\t2\t3\n0.1;1;2;3\n",
+                  "mem.csv:3:", "delimiter is tab"}),
     malformed_name);
+
+TEST(TrackIo, TabsPaddingCommaFieldsAreNotAMixedDelimiter) {
+  // Padding is not a delimiter: tabs and spaces around ',' or ';' fields are trimmed.
+  const Track track = read_text("t ,\tx, y ,z\n0,\t1, 2 ,3\n0.1\t,1,2,3\n");
+  ASSERT_EQ(track.size(), 2u);
+  EXPECT_EQ(track.samples[0].p_world, Eigen::Vector3d(1, 2, 3));
+  // AND a wrongly delimited row is skipped and counted like any bad row
+  ReadOptions skip;
+  skip.skip_bad_rows = true;
+  ReadStats stats;
+  const Track kept = read_text("t,x,y,z\n0,1,2,3\n0.1;1;2;3\n0.2,1,2,3\n", skip, &stats);
+  EXPECT_EQ(kept.size(), 2u);
+  EXPECT_EQ(stats.rows_skipped, 1u);
+  EXPECT_NE(stats.first_skipped.find("mem.csv:3:"), std::string::npos) << stats.first_skipped;
+}
 
 TEST(TrackIo, MissingFileIsAnErrorNamingIt) {
   try {

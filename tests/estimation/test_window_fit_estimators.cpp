@@ -346,5 +346,53 @@ TEST(CeresDrag, PoisonedMeasurementsFailNumericallyAndKeepThePreviousEstimate) {
   EXPECT_GT(estimator->estimate()->t_s, before->t_s);
 }
 
+// A fit that does not converge within its iteration budget mid-track: the
+// update says kNumericalFailure and the estimate stays the previous one, bit
+// for bit; it never hands out the unconverged iterate.
+TEST(CeresDrag, ANonConvergedFitMidTrackFallsBackToThePreviousEstimate) {
+  for (const char* name : {"ceres-drag", "ceres-drag-magnus"}) {
+    SCOPED_TRACE(name);
+    // GIVEN a tight iteration budget and a track with 8 cm kicks every 9th frame
+    // (past the gate: after the outlier guard, the Huber-robust fit needs more
+    // iterations than the budget)
+    EstimatorConfig config;
+    config.window_fit.max_iterations = 3;
+    const auto estimator = make_estimator(name, config);
+    std::vector<Measurement> track =
+        testing::make_synthetic_track(brisk_throw(21, 0.4)).measurements;
+    for (std::size_t i = 20; i < track.size(); i += 9) track[i].p_world.z() += 0.08;
+    int failures = 0;
+    int accepted_count = 0;
+    for (const Measurement& m : track) {
+      const std::optional<Estimate> before = estimator->estimate();
+      const UpdateStatus status = estimator->update(m).status;
+      const std::optional<Estimate> after = estimator->estimate();
+      if (status == UpdateStatus::kNumericalFailure) {
+        // THEN a failed fit leaves exactly the previous estimate (or none)
+        ++failures;
+        ASSERT_EQ(before.has_value(), after.has_value());
+        if (before) {
+          EXPECT_EQ(after->t_s, before->t_s);
+          EXPECT_EQ(after->p_world, before->p_world);
+          EXPECT_EQ(after->v_world, before->v_world);
+          EXPECT_EQ(after->covariance, before->covariance);
+        }
+      } else if (status == UpdateStatus::kAccepted) {
+        ++accepted_count;
+        ASSERT_TRUE(after.has_value());
+        EXPECT_EQ(after->t_s, m.t_s);
+        EXPECT_TRUE(after->p_world.allFinite() && after->covariance.allFinite());
+      }
+    }
+    // AND both happened: the budget is tight enough to fail, loose enough to track
+    std::cout << "[ measured ] " << name << " budget 3: " << failures << " not converged, "
+              << accepted_count << " accepted of " << track.size() << "\n";
+    EXPECT_GT(failures, 0);
+    EXPECT_GT(accepted_count, 10);
+    ASSERT_TRUE(estimator->estimate().has_value());
+    EXPECT_LT((estimator->estimate()->p_world - track.back().p_world).norm(), 0.1);
+  }
+}
+
 }  // namespace
 }  // namespace intercept::estimation

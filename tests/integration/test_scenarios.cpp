@@ -150,9 +150,7 @@ TEST(Rendered, DAndEInterceptWithThePointCloudDetector) {
   }
 }
 
-// Issue 6 target not met yet (measured: best real 85.5% vs oracle 99.5%, 86% of it); runs with
-// --gtest_also_run_disabled_tests.
-TEST(Campaign, DISABLED_BestRealEstimatorReaches95PercentOfTheOracleOnRandomThrows) {
+TEST(Campaign, BestRealEstimatorReaches95PercentOfTheOracleOnRandomThrows) {
   // GIVEN 200 random throws, every estimator facing the same ones
   const auto rows = campaign({"throw"}, episode_estimator_names(), 200);
   double oracle = 0.0, best = 0.0, paper = -1.0;

@@ -5,7 +5,12 @@
 #include <Eigen/Cholesky>
 
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "intercept/prediction/error.hpp"
 #include "intercept/prediction/predictor.hpp"
@@ -295,12 +300,77 @@ TEST(BadInput, NonFiniteStatesAndBadCovariancesAreRefusedWithAStatus) {
   EXPECT_THROW(predictor.predict(state), Error);
 }
 
+TEST(BadInput, EveryEntryPointRefusesEveryNonFiniteField) {
+  // Entry points: predict(state, path) without a covariance and with each
+  // covariance layout (6, 7 with k, 9 with spin, 10), and the throwing
+  // overload; under every integrator. Fields: t, each component of p, v and
+  // w, and k; values NaN, +inf, -inf.
+  const double values[] = {std::nan(""), std::numeric_limits<double>::infinity(),
+                           -std::numeric_limits<double>::infinity()};
+  using Spoil = std::function<void(BallState&, double)>;
+  std::vector<std::pair<std::string, Spoil>> fields = {
+      {"t", [](BallState& s, double x) { s.t_s = x; }},
+      {"k", [](BallState& s, double x) { s.drag_k = x; }}};
+  for (int i = 0; i < 3; ++i) {
+    fields.push_back({"p" + std::to_string(i), [i](BallState& s, double x) { s.p_world[i] = x; }});
+    fields.push_back({"v" + std::to_string(i), [i](BallState& s, double x) { s.v_world[i] = x; }});
+    fields.push_back(
+        {"w" + std::to_string(i), [i](BallState& s, double x) { s.spin_world[i] = x; }});
+  }
+  int refused = 0;
+  for (const IntegratorKind kind :
+       {IntegratorKind::kPaperEuler, IntegratorKind::kRk4, IntegratorKind::kRk45}) {
+    const Predictor predictor = make(kind, 1e-3, StopRule::ground());
+    for (const int layout : {0, 6, 7, 9, 10}) {
+      for (const auto& [field, spoil] : fields) {
+        for (const double value : values) {
+          SCOPED_TRACE(to_string(kind) + std::string(" layout ") + std::to_string(layout) + " " +
+                       field + " = " + std::to_string(value));
+          BallState state = throw_state();
+          if (layout == 7 || layout == 10) state.drag_k = 0.12;
+          if (layout > 0) state.covariance = Eigen::MatrixXd::Identity(layout, layout) * 1e-4;
+          ASSERT_EQ(predictor.predict(state).stop_reason, StopReason::kCrossing);  // fine before
+          spoil(state, value);
+          PredictedPath path;
+          path.points.resize(3);  // cleared on refusal
+          EXPECT_EQ(predictor.predict(state, path), PredictStatus::kNotFinite);
+          EXPECT_TRUE(path.points.empty() && path.covariance.empty());
+          try {
+            predictor.predict(state);
+            ADD_FAILURE() << "no exception";
+          } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("not-finite"), std::string::npos) << e.what();
+          }
+          ++refused;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(refused, 3 * 5 * 11 * 3);
+}
+
 TEST(BadInput, AbsurdSpeedsDivergeWithAStatusNotGarbage) {
+  // 1e9 m/s under Morrison drag: k |v|^2 ~ 1e17 m/s^2; a fixed 1 ms step is
+  // unstable (k |v| h ~ 1e5): kDiverged and an empty path, not a finite
+  // garbage landing point. (rk45 shrinks its steps and may integrate it.)
+  for (const IntegratorKind kind : {IntegratorKind::kPaperEuler, IntegratorKind::kRk4}) {
+    SCOPED_TRACE(to_string(kind));
+    const Predictor predictor = make(kind, 1e-3, StopRule::ground());
+    PredictedPath path;
+    BallState state = throw_state();
+    state.v_world = Eigen::Vector3d(1e9, 0, 0);
+    EXPECT_EQ(predictor.predict(state, path), PredictStatus::kDiverged);
+    EXPECT_TRUE(path.points.empty());
+    state.covariance = Eigen::MatrixXd::Identity(6, 6);
+    EXPECT_EQ(predictor.predict(state, path), PredictStatus::kDiverged);
+    EXPECT_TRUE(path.points.empty());
+  }
+  // Finite but huge positions (1e300 m) are no better: refused or diverged, never garbage.
   const Predictor predictor;
   PredictedPath path;
-  BallState state = throw_state();
-  state.v_world = Eigen::Vector3d(1e9, 0, 0);
-  const PredictStatus status = predictor.predict(state, path);
+  BallState far = throw_state();
+  far.p_world = Eigen::Vector3d(1e300, -1e300, 1e300);
+  const PredictStatus status = predictor.predict(far, path);
   if (status == PredictStatus::kOk) {
     for (const auto& q : path.points) ASSERT_TRUE(q.p_world.allFinite() && q.v_world.allFinite());
   } else {

@@ -2,9 +2,10 @@
 //   BM_Episode/measurement  the camera's measurement mode (no pixels): the fast Monte Carlo path
 //   BM_Episode/rendered     640 x 480 rendered and run through the detector every frame
 // The ball is held 3 m ahead in view for the whole 3 s (the paper's scenario A), so every
-// episode lasts exactly 3 s and every frame runs detection, the estimator (ekf-drag-k, the
-// default), a prediction to the ground and the planner. Counter x_realtime = simulated
-// seconds per CPU second (issue 4: >= 2000 measurement, >= 10 rendered).
+// episode lasts exactly 3 s and every frame runs detection, the estimator (the episode's
+// default, ekf-drag-magnus; .../ekf-drag-k with the cheaper filter), a prediction to the
+// ground and the planner. Counter x_realtime = simulated seconds per CPU second (issue 4:
+// >= 2000 measurement, >= 10 rendered).
 
 #include <benchmark/benchmark.h>
 
@@ -17,9 +18,10 @@ namespace {
 
 using intercept::sim::CameraMode;
 
-void run_episodes(benchmark::State& bench, CameraMode mode) {
+void run_episodes(benchmark::State& bench, CameraMode mode, const char* estimator) {
   intercept::sim::EpisodeConfig config;
   config.camera.mode = mode;
+  if (estimator != nullptr) config.estimator = estimator;
   config.ball_motion = intercept::sim::BallMotion::kHeld;
   config.ball_launch.p_world = Eigen::Vector3d(3.0, 0.2, 1.8);
   config.timeout_s = 3.0;
@@ -39,10 +41,13 @@ void run_episodes(benchmark::State& bench, CameraMode mode) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(run_episodes, measurement, CameraMode::kMeasurement)
+BENCHMARK_CAPTURE(run_episodes, measurement, CameraMode::kMeasurement, nullptr)
     ->Name("BM_Episode/measurement")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run_episodes, rendered, CameraMode::kRendered)
+BENCHMARK_CAPTURE(run_episodes, measurement_drag_k, CameraMode::kMeasurement, "ekf-drag-k")
+    ->Name("BM_Episode/measurement/ekf-drag-k")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run_episodes, rendered, CameraMode::kRendered, nullptr)
     ->Name("BM_Episode/rendered")
     ->Unit(benchmark::kMillisecond);
 

@@ -43,7 +43,8 @@ void BM_Update(benchmark::State& state, const std::string& estimator_name) {
 }
 
 [[maybe_unused]] const bool kRegistered = [] {
-  for (const char* name : {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ukf-drag"}) {
+  for (const char* name :
+       {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ekf-drag-magnus", "ukf-drag"}) {
     benchmark::RegisterBenchmark((std::string("BM_Update/") + name).c_str(), BM_Update,
                                  std::string(name));
   }

@@ -152,7 +152,7 @@ DetectorOptions parse_detector_config(const std::string& json_text, const std::s
   Json root;
   try {
     root = Json::parse(json_text);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number overflow
     throw Error(source + ": not valid JSON: " + e.what());
   }
   return Reader(source).read(root);

@@ -5,8 +5,12 @@
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "intercept/detection/pcl_cloud.hpp"
 #include "intercept/prediction/error.hpp"
@@ -40,11 +44,45 @@ bool has_field(const pcl::PCLPointCloud2& blob, const char* name) {
   return false;
 }
 
+// PCL's readHeader allocates POINTS (or WIDTH x HEIGHT) x point size bytes before it looks at
+// the data, so a tiny file claiming 1e9 points would allocate gigabytes (found by fuzzing).
+// Refuse a header whose points could not fit in the file: binary data holds point_step bytes a
+// point, ASCII at least 2 bytes a value, LZF (binary_compressed) expands at most ~88 times.
+void check_header_size(const std::string& path, std::uintmax_t file_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  double width = 1.0, height = 1.0, points = 0.0, step = 0.0;
+  std::vector<double> sizes, counts;
+  while (std::getline(in, line) && static_cast<std::uintmax_t>(in.tellg()) < (1u << 16)) {
+    std::istringstream words(line);
+    std::string key;
+    words >> key;
+    std::vector<double> values;
+    for (double v = 0.0; words >> v;) values.push_back(v);
+    if (key == "WIDTH" && !values.empty()) width = values[0];
+    if (key == "HEIGHT" && !values.empty()) height = values[0];
+    if (key == "POINTS" && !values.empty()) points = values[0];
+    if (key == "SIZE") sizes = values;
+    if (key == "COUNT") counts = values;
+    if (key == "DATA") break;
+  }
+  for (std::size_t i = 0; i < sizes.size(); ++i)
+    step += sizes[i] * (i < counts.size() ? counts[i] : 1.0);
+  const double claimed = std::max(points, width * height) * std::max(step, 1.0);
+  if (claimed > 128.0 * static_cast<double>(file_bytes) + 65536.0) {
+    std::ostringstream msg;
+    msg << "header claims " << std::max(points, width * height) << " points (" << claimed
+        << " bytes), more than the file's " << file_bytes << " bytes can hold";
+    fail(path, msg.str());
+  }
+}
+
 }  // namespace
 
 ColoredCloud read_pcd(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) fail(path, "no such file");
+  check_header_size(path, std::filesystem::file_size(path, ec));
   const QuietPcl quiet;
   pcl::PCDReader reader;
   pcl::PCLPointCloud2 blob;

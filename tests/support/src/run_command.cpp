@@ -1,7 +1,9 @@
 #include "intercept/testing/run_command.hpp"
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -58,6 +60,15 @@ CommandResult run_command(const std::string& program, const std::vector<std::str
   result.err = slurp(dir / "err");
   std::filesystem::remove_all(dir);
   return result;
+}
+
+void expect_usage_error(const std::string& program, const std::vector<std::string>& args,
+                        const std::string& mentions) {
+  const CommandResult result = run_command(program, args);
+  EXPECT_EQ(result.exit_code, 2) << result.out << result.err;
+  EXPECT_EQ(result.err.rfind("error:", 0), 0u) << result.err;
+  EXPECT_NE(result.err.find(mentions), std::string::npos) << result.err;
+  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1) << result.err;
 }
 
 }  // namespace intercept::testing

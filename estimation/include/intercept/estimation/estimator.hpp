@@ -27,6 +27,10 @@ class Estimator {
   virtual void reset() = 0;
   /// The registry name, e.g. "ekf-drag".
   virtual std::string name() const = 0;
+  /// True for the recursive Kalman-type filters (ekf-*, ukf-*): O(1) work per
+  /// update, a state and covariance predicted and corrected every frame. Tests
+  /// select by it (the filters' long-run covariance checks).
+  virtual bool is_filter() const { return false; }
 };
 
 }  // namespace intercept::estimation

@@ -28,7 +28,7 @@ struct PaperQueueOptions {
   void validate() const;
 };
 
-/// ekf-ballistic, ekf-drag, ekf-drag-k, ukf-drag.
+/// ekf-ballistic, ekf-drag, ekf-drag-k, ekf-drag-magnus, ukf-drag.
 struct KalmanOptions {
   /// White-acceleration process noise PSD per axis [m^2/s^3].
   double accel_noise_psd = 0.5;
@@ -38,6 +38,10 @@ struct KalmanOptions {
   double k_initial = 0.12;
   double k_sigma = 0.05;
   double k_noise_psd = 1e-5;
+  /// ekf-drag-magnus: prior standard deviation of each spin component (mean 0) [rad/s]
+  /// and its random-walk PSD [rad^2/s^3].
+  double spin_sigma = 50.0;
+  double spin_noise_psd = 1.0;
   /// Largest integration sub-step inside a prediction step [s].
   double max_substep_s = 0.005;
   /// ukf-drag: sigma-point spread (Van der Merwe's scaled unscented transform).

@@ -24,6 +24,11 @@ struct Measurement {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity() * 1e-6;  ///< [m^2]
 };
 
+/// True when t, p and R are finite and R is symmetric (to 1e-9 of its largest
+/// entry) and positive definite: what every estimator accepts. Anything else is
+/// rejected as UpdateStatus::kNotFinite.
+bool is_admissible(const Measurement& measurement);
+
 struct Estimate {
   double t_s = 0.0;
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
@@ -45,7 +50,7 @@ enum class UpdateStatus {
   kInitializing,     ///< accepted, but too few measurements for an estimate yet
   kOutlier,          ///< innovation failed the chi-square gate
   kStale,            ///< time not after the last accepted one (out of order or duplicate)
-  kNotFinite,        ///< NaN or inf in the time, position or covariance
+  kNotFinite,        ///< NaN or inf in t, p or R, or an R not symmetric positive definite
   kNumericalFailure  ///< the update failed numerically; state kept as before
 };
 

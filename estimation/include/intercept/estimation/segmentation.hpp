@@ -37,10 +37,14 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <functional>
+#include <optional>
+#include <span>
 #include <vector>
 
 #include "intercept/estimation/measurement.hpp"
 #include "intercept/estimation/track.hpp"
+#include "intercept/estimation/track_io.hpp"
 #include "intercept/prediction/flight_model.hpp"
 
 namespace intercept::estimation {
@@ -79,7 +83,9 @@ struct SegmentationOptions {
   void validate() const;
 };
 
-enum class SegmentEnd { kImpact, kGap, kTrackEnd };
+/// kSampleCap: a free flight longer than the streaming cap, split there
+/// (stream_free_flights; never from segment_free_flights).
+enum class SegmentEnd { kImpact, kGap, kTrackEnd, kSampleCap };
 const char* to_string(SegmentEnd end);
 
 /// One free flight: the samples [begin, end) of the track minus `outliers`.
@@ -102,6 +108,54 @@ struct FlightSegment {
 /// intercept::Error for invalid options or a track that does not validate.
 std::vector<FlightSegment> segment_free_flights(const Track& track,
                                                 const SegmentationOptions& options = {});
+
+// ---------------------------------------------------------------------------
+// Streaming: tracks too long to hold (a 10-million-row file), bounded memory.
+//
+// The reader's samples are collected into blocks of at most max_block_samples
+// and each block is segmented as above; only the block is held. A track of at
+// most max_block_samples samples is one block: exactly segment_free_flights.
+// Longer tracks: the block's last segment, when it starts in the block's second
+// half, is held back and segmented again at the start of the next block (with
+// the samples after it); otherwise the next block starts after the last
+// segment, or a short tail (to catch a segment starting there) before the end.
+// A free flight still open at the end of a block it started in the first half
+// of (longer than max_block_samples / 2 samples) is split there: its end is
+// SegmentEnd::kSampleCap and the flight continues as a new segment.
+// The noise sigma (when estimated) comes from the first block and is kept for
+// the whole track, so every block is tested against the same noise.
+//
+// Memory: the block (max_block_samples samples, ~120 bytes each with the
+// segmenter's buffers) plus what on_block keeps; the default 2^17 = 131072
+// samples is 12 minutes at 180 Hz, ~16 MB.
+
+struct SegmentStreamOptions {
+  std::size_t max_block_samples = std::size_t{1} << 17;
+  /// Throws intercept::Error unless max_block_samples >= 64 and >= 8 * min_segment_samples.
+  void validate(const SegmentationOptions& segmentation) const;
+};
+
+struct SegmentStreamStats {
+  std::size_t samples = 0;         ///< samples read
+  std::size_t blocks = 0;          ///< blocks segmented
+  std::size_t segments = 0;        ///< segments handed to on_block
+  std::size_t split_segments = 0;  ///< of them, ended by kSampleCap
+  /// The per-axis noise sigma the segmentation used [m] (nullopt: the track's sx, sy, sz).
+  std::optional<Eigen::Vector3d> noise_sigma_m;
+};
+
+/// Called once per block with the block (a Track of consecutive samples of
+/// the file, source set) and its segments in time order, indices into the
+/// block. Both are valid only during the call.
+using SegmentBlockHandler =
+    std::function<void(const Track& block, std::span<const FlightSegment> segments)>;
+
+/// Reads `reader` to its end, segmenting as described above. Throws
+/// intercept::Error for invalid options, for what the reader throws, and when
+/// the stream has no good row (TrackReader::require_rows).
+SegmentStreamStats stream_free_flights(TrackReader& reader, const SegmentationOptions& options,
+                                       const SegmentStreamOptions& stream,
+                                       const SegmentBlockHandler& on_block);
 
 /// The segment's samples as Measurements (Track::measurement with default_sigma_m).
 std::vector<Measurement> segment_measurements(const Track& track, const FlightSegment& segment,

@@ -6,7 +6,12 @@
 //     `timestamp`; names in any letter case); sx, sy, sz optional (all three
 //     or none): per-axis standard deviation [m]. Other columns are ignored.
 //   - Delimiter detected from the header: `,` if it has one, else `;`, else
-//     tab, else runs of spaces. Fields may be padded with spaces.
+//     tab, else runs of spaces. Fields may be padded with spaces. One
+//     delimiter per file: a header name holding another delimiter (`t,x;y,z`)
+//     or `|`, or a header that is one single field (`t|x|y|z`, `t:x:y:z`), is
+//     an error saying so; a data row whose field count or number does not
+//     parse and that holds another delimiter (or a decimal comma) says that
+//     too, naming its line.
 //   - Every data row has as many fields as the header; numbers are plain
 //     decimal or exponent notation, finite; sigma > 0; time [s] strictly
 //     increasing. Blank lines are ignored; CRLF line ends and a UTF-8 BOM are
@@ -31,6 +36,8 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "intercept/estimation/track.hpp"
 
@@ -70,6 +77,10 @@ class TrackReader {
 
   bool has_sigma() const { return sigma_columns_[0] >= 0; }
   const ReadStats& stats() const { return stats_; }
+  /// Throws intercept::Error "FILE:1: header only: no data rows" (or naming
+  /// the first skipped row when every row was skipped) unless next() has
+  /// returned at least one sample. Call it at the end of the stream.
+  void require_rows() const;
   const std::string& source() const { return source_; }
 
  private:
@@ -88,6 +99,7 @@ class TrackReader {
   std::optional<double> last_t_;
   ReadStats stats_;
   std::string line_;
+  std::vector<std::string_view> fields_;
 };
 
 /// Reads a whole track; throws intercept::Error (also when it has no sample).
@@ -95,6 +107,11 @@ Track read_track(const std::string& path, const ReadOptions& options = {},
                  ReadStats* stats = nullptr);
 Track read_track(std::istream& in, const std::string& source, const ReadOptions& options = {},
                  ReadStats* stats = nullptr);
+
+/// Reads the whole file row by row without keeping the samples (memory O(1)):
+/// the checks and errors of read_track, for a first pass over a file too long
+/// to hold. Returns what reading found.
+ReadStats scan_track(const std::string& path, const ReadOptions& options = {});
 
 /// Writes `t,x,y,z` (plus `,sx,sy,sz` when every sample has a sigma) with
 /// shortest round-trip number formatting. Throws intercept::Error if the

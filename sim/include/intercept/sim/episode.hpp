@@ -80,7 +80,7 @@ struct EpisodeConfig {
   OdometryOptions odometry;
 
   // Estimation and prediction.
-  std::string estimator = "ekf-drag-k";
+  std::string estimator = "ekf-drag-magnus";
   estimation::EstimatorConfig estimator_config;
   /// The predictor's model (the estimators' assumption: Morrison drag by default).
   prediction::FlightModel::Options predictor_model;

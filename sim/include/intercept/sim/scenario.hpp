@@ -41,7 +41,7 @@ struct Scenario {
 
 /// A, B, C, D, E, plane, throw.
 std::vector<std::string> scenario_names();
-/// The project's best estimator on the recorded tracks and in the campaigns: ekf-drag-k.
+/// The project's best estimator in the throw campaign and on the recorded tracks: ekf-drag-magnus.
 std::string default_estimator();
 /// Throws intercept::Error for an unknown name, listing the known ones.
 Scenario make_scenario(const std::string& name, std::uint64_t seed);

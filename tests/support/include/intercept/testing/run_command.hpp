@@ -16,6 +16,11 @@ struct CommandResult {
 /// Runs `program` with `args` (each single-quoted for the shell).
 CommandResult run_command(const std::string& program, const std::vector<std::string>& args);
 
+/// Expects `program args` to fail as bad usage: exit 2 and exactly one stderr
+/// line, starting "error:" and containing `mentions` (GoogleTest expectations).
+void expect_usage_error(const std::string& program, const std::vector<std::string>& args,
+                        const std::string& mentions);
+
 /// A fresh empty directory under the system temp dir, for test files.
 std::string make_temp_dir(const std::string& prefix);
 
