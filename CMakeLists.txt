@@ -10,6 +10,9 @@ include(InterceptHelpers)
 option(INTERCEPT_BUILD_TESTS "Build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
 option(INTERCEPT_BUILD_TOOLS "Build the intercept command-line tool and benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(INTERCEPT_WARNINGS_AS_ERRORS "Treat warnings in intercept's own code as errors" ${PROJECT_IS_TOP_LEVEL})
+set(INTERCEPT_SANITIZE "" CACHE STRING
+    "Sanitizers for every intercept target, e.g. address;undefined (clang or GCC); empty: none")
+option(INTERCEPT_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

@@ -1,7 +1,34 @@
 # Helpers shared by the module CMakeLists. No global flags: everything is per target.
 
+# Instrumentation for every intercept target (called by intercept_target_warnings, so every
+# library, executable and test gets it): INTERCEPT_SANITIZE (e.g. "address;undefined") adds
+# -fsanitize=... with frame pointers, -O1 -g and UBSan aborting on the first report;
+# INTERCEPT_BUILD_FUZZERS adds libFuzzer's coverage instrumentation (-fsanitize=fuzzer-no-link;
+# the fuzz executables link -fsanitize=fuzzer themselves, tests/fuzz). Both empty/OFF (the
+# default, the Release build): nothing is added. The link options are PUBLIC so anything
+# linking an instrumented static library (the installed package's consumer too) gets the runtime.
+function(intercept_target_instrumentation target)
+  if(INTERCEPT_SANITIZE)
+    list(JOIN INTERCEPT_SANITIZE "," sanitizers)
+    # -O1 -g after the build type's flags: fast enough for the sim campaigns, exact stacks.
+    target_compile_options(${target} PRIVATE -fsanitize=${sanitizers} -fno-omit-frame-pointer
+                                             -O1 -g)
+    if("undefined" IN_LIST INTERCEPT_SANITIZE)
+      target_compile_options(${target} PRIVATE -fno-sanitize-recover=undefined)
+    endif()
+    target_link_options(${target} PUBLIC -fsanitize=${sanitizers})
+  endif()
+  if(INTERCEPT_BUILD_FUZZERS)
+    if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+      message(FATAL_ERROR "INTERCEPT_BUILD_FUZZERS needs clang (libFuzzer), got ${CMAKE_CXX_COMPILER_ID}")
+    endif()
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
+endfunction()
+
 # Warnings for intercept's own targets; -Werror only when we are the top-level project.
 function(intercept_target_warnings target)
+  intercept_target_instrumentation(${target})
   if(NOT PROJECT_IS_TOP_LEVEL)
     return()
   endif()

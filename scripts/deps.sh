@@ -9,6 +9,8 @@ packages=(
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libpcl-dev
+  clang-14 libclang-rt-14-dev llvm-14 python3  # scripts/sanitize.sh, scripts/fuzz.sh
+  jupyter-nbconvert python3-ipykernel python3-matplotlib python3-numpy python3-pandas  # notebooks
 )
 
 missing=()

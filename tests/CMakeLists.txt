@@ -38,6 +38,10 @@ add_subdirectory(sim)
 add_subdirectory(integration)
 if(INTERCEPT_BUILD_TOOLS)
   add_subdirectory(cli)
+  add_subdirectory(notebooks)  # executed with Debian's python3 (ctest -L notebook)
+endif()
+if(INTERCEPT_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # The installed package works for an outside project: install into a staging

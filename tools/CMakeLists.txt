@@ -9,7 +9,8 @@ add_library(intercept_cli STATIC
   intercept/cmd_evaluate.cpp
   intercept/cmd_detect.cpp
   intercept/cmd_scenario.cpp
-  intercept/cmd_compare.cpp)
+  intercept/cmd_compare.cpp
+  intercept/cmd_study.cpp)
 target_include_directories(intercept_cli PUBLIC intercept)
 target_link_libraries(intercept_cli PUBLIC intercept::prediction intercept::estimation
                                            intercept::detection intercept::planning intercept::sim

@@ -2,7 +2,10 @@
 intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp test_cli_tracks.cpp
   test_cli_detect.cpp
   test_cli_campaign.cpp
+  test_cli_study.cpp
+  test_cli_bad_input.cpp
   LIBS intercept_test_tracks intercept::detection)
 target_compile_definitions(intercept_cli_tests PRIVATE
-  INTERCEPT_CLI="$<TARGET_FILE:intercept>")
+  INTERCEPT_CLI="$<TARGET_FILE:intercept>"
+  INTERCEPT_CLI_SCRATCH_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(intercept_cli_tests intercept)

@@ -35,11 +35,16 @@ Command add_detect_command(CLI::App& root);
 Command add_scenario_command(CLI::App& root);
 Command add_compare_command(CLI::App& root);
 Command add_merge_command(CLI::App& root);
+Command add_study_command(CLI::App& root);
 
 /// "X,Y,Z" with exactly `count` finite numbers; throws intercept::Error naming `flag`.
 std::vector<double> parse_numbers(const std::string& text, std::size_t count,
                                   const std::string& flag);
 Eigen::Vector3d parse_vector3(const std::string& text, const std::string& flag);
+/// "all" -> `all`; else the comma-separated names (none empty; throws intercept::Error naming
+/// `flag`).
+std::vector<std::string> split_names(const std::string& text, const std::string& flag,
+                                     const std::vector<std::string>& all);
 
 /// Throws intercept::Error("<flag>: must be finite and > 0, got <value>") unless it is.
 void require_positive(double value, const std::string& flag);

@@ -42,22 +42,6 @@ struct MergeArgs {
   bool json = false;
 };
 
-std::vector<std::string> split_names(const std::string& text, const std::string& flag,
-                                     const std::vector<std::string>& all) {
-  if (text == "all") return all;
-  std::vector<std::string> names;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t end = text.find(',', start);
-    const std::string name = text.substr(start, end == std::string::npos ? end : end - start);
-    if (name.empty()) throw Error(flag + ": empty name in '" + text + "'");
-    names.push_back(name);
-    if (end == std::string::npos) break;
-    start = end + 1;
-  }
-  return names;
-}
-
 nlohmann::json number(double value) {
   return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
 }

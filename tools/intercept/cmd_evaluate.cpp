@@ -1,13 +1,19 @@
 // intercept evaluate: compare estimators on recorded tracks with the
 // observe/horizon protocol of ARCHITECTURE.md (estimation/evaluation.hpp).
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
+#include <span>
 
 #include "cli_common.hpp"
 #include "intercept/estimation/estimator_registry.hpp"
 #include "intercept/estimation/evaluation.hpp"
+#include "intercept/estimation/segmentation.hpp"
 #include "intercept/estimation/track_io.hpp"
 #include "intercept/prediction/error.hpp"
 
@@ -61,22 +67,59 @@ int run_evaluate(const EvaluateArgs& args) {
   read_options.up = estimation::parse_up_axis(args.up);
   read_options.skip_bad_rows = args.skip_bad_rows;
 
-  std::vector<estimation::EvaluationCase> cases;
+  // Tracks are streamed block by block (segmentation.hpp, "Streaming"): each
+  // block's cases go through every estimator at once and only the per-case
+  // errors are kept, so memory is bounded by the block, not the file.
+  std::vector<std::unique_ptr<estimation::Estimator>> estimators;
+  std::vector<estimation::EvaluationResult> totals(names.size());
+  std::vector<double> update_seconds(names.size(), 0.0);
+  for (std::size_t e = 0; e < names.size(); ++e) {
+    estimators.push_back(estimation::make_estimator(names[e], config));
+    totals[e].estimator = names[e];
+  }
   estimation::CaseSkips skips;
   std::size_t segment_count = 0;
+  std::size_t case_count = 0;
   for (const std::string& path : args.tracks) {
-    estimation::ReadStats stats;
-    const estimation::Track track = estimation::read_track(path, read_options, &stats);
+    std::ifstream in(path);
+    if (!in) {
+      throw Error(path + ": cannot open the track file (" + std::strerror(errno) + ")");
+    }
+    estimation::TrackReader reader(in, path, read_options);
+    const auto evaluate_block = [&](const estimation::Track& block,
+                                    std::span<const estimation::FlightSegment> segments) {
+      segment_count += segments.size();
+      const std::vector<estimation::EvaluationCase> cases =
+          estimation::make_evaluation_cases(block, segments, options, &skips);
+      case_count += cases.size();
+      if (cases.empty()) return;
+      for (std::size_t e = 0; e < names.size(); ++e) {
+        const estimation::EvaluationResult part =
+            estimation::evaluate_estimator(*estimators[e], config.common.model, cases, options);
+        estimation::EvaluationResult& total = totals[e];
+        total.segments += part.segments;
+        total.failed += part.failed;
+        total.updates += part.updates;
+        if (part.updates > 0) {
+          update_seconds[e] += 1e-6 * part.mean_update_us * static_cast<double>(part.updates);
+        }
+        total.errors_m.insert(total.errors_m.end(), part.errors_m.begin(), part.errors_m.end());
+      }
+    };
+    estimation::stream_free_flights(reader, segmentation, {}, evaluate_block);
+    const estimation::ReadStats& stats = reader.stats();
     if (stats.rows_skipped > 0) {
       std::cerr << "note: " << path << ": skipped " << stats.rows_skipped
                 << " bad row(s); first: " << stats.first_skipped << "\n";
     }
-    const std::vector<estimation::FlightSegment> segments =
-        estimation::segment_free_flights(track, segmentation);
-    segment_count += segments.size();
-    std::vector<estimation::EvaluationCase> track_cases =
-        estimation::make_evaluation_cases(track, segments, options, &skips);
-    for (auto& c : track_cases) cases.push_back(std::move(c));
+  }
+  for (std::size_t e = 0; e < names.size(); ++e) {
+    estimation::EvaluationResult& total = totals[e];
+    total.median_error_m = estimation::median_of(total.errors_m);
+    total.p90_error_m = estimation::percentile_of(total.errors_m, 0.9);
+    total.mean_update_us = total.updates == 0
+                               ? std::numeric_limits<double>::quiet_NaN()
+                               : 1e6 * update_seconds[e] / static_cast<double>(total.updates);
   }
 
   nlohmann::json out;
@@ -88,14 +131,12 @@ int run_evaluate(const EvaluateArgs& args) {
         "evaluate: %zu track(s), %zu free-flight segments, %zu long enough (observe %g s, "
         "horizon %g s; %zu skipped: no sample within half a frame of the target, %zu: too few "
         "observed)\n",
-        args.tracks.size(), segment_count, cases.size(), args.observe, args.horizon,
+        args.tracks.size(), segment_count, case_count, args.observe, args.horizon,
         skips.no_sample_near_target, skips.too_few_observed);
     std::printf("%-20s %9s %15s %12s %17s\n", "estimator", "segments", "median_error_m",
                 "p90_error_m", "mean_update_us");
   }
-  for (const std::string& name : names) {
-    const estimation::EvaluationResult r =
-        estimation::evaluate_estimator(name, config, cases, options);
+  for (const estimation::EvaluationResult& r : totals) {
     out["results"].push_back({{"estimator", r.estimator},
                               {"segments", r.segments},
                               {"median_error_m", r.median_error_m},

@@ -1,9 +1,13 @@
 // intercept fit: split a recorded track into free flights and fit each with
-// the batch trajectory fit (gravity + drag, optionally + Magnus).
+// the batch trajectory fit (gravity + drag, optionally + Magnus). A fit that
+// does not converge is still printed (Ceres' last iterate), marked
+// "(not converged)" in the table and with a note on stderr.
 
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <span>
 
 #include "cli_common.hpp"
 #include "intercept/estimation/segmentation.hpp"
@@ -20,13 +24,16 @@ struct FitArgs : TrackInputArgs {
   bool json = false;
 };
 
+// Two passes over the file: the first reads every row (bad input is an error
+// before any output), the second streams it through the segmentation block by
+// block (stream_free_flights) and prints each segment's fit as it comes, so
+// memory stays bounded however long the file (segmentation.hpp, "Streaming").
 int run_fit(const FitArgs& args) {
   validate_track_input(args);
   estimation::ReadOptions read_options;
   read_options.up = estimation::parse_up_axis(args.up);
   read_options.skip_bad_rows = args.skip_bad_rows;
-  estimation::ReadStats stats;
-  const estimation::Track track = estimation::read_track(args.track, read_options, &stats);
+  const estimation::ReadStats stats = estimation::scan_track(args.track, read_options);
   if (stats.rows_skipped > 0) {
     std::cerr << "note: " << args.track << ": skipped " << stats.rows_skipped
               << " bad row(s); first: " << stats.first_skipped << "\n";
@@ -34,54 +41,80 @@ int run_fit(const FitArgs& args) {
 
   estimation::SegmentationOptions segmentation;
   segmentation.max_gap_s = args.max_gap;
-  const std::vector<estimation::FlightSegment> segments =
-      estimation::segment_free_flights(track, segmentation);
-
   estimation::TrajectoryFitOptions fit_options;
   fit_options.fit_spin = args.model == "drag-magnus";
 
-  nlohmann::json out;
-  out["track"] = args.track;
-  out["segments"] = nlohmann::json::array();
-  if (!args.json) {
-    std::printf("track %s: %zu samples, %zu free-flight segments, model %s\n", args.track.c_str(),
-                track.size(), segments.size(), args.model.c_str());
+  std::ifstream in(args.track);
+  if (!in) throw Error(args.track + ": cannot open the track file");
+  estimation::TrackReader reader(in, args.track, read_options);
+  if (args.json) {
+    std::cout << "{\n  \"track\": " << nlohmann::json(args.track).dump() << ",\n  \"segments\": [";
+  } else {
+    std::printf("track %s: %zu samples, model %s\n", args.track.c_str(), stats.rows_read,
+                args.model.c_str());
     std::printf("%3s %9s %9s %7s %8s %8s %7s %24s %24s\n", "#", "t_start", "t_end", "samples",
                 "rms_mm", "max_mm", "k[1/m]", "v0 [m/s]", "spin [rad/s]");
   }
-  for (std::size_t s = 0; s < segments.size(); ++s) {
-    const estimation::FlightSegment& segment = segments[s];
-    const std::vector<estimation::Measurement> measurements =
-        estimation::segment_measurements(track, segment, args.sigma);
-    const estimation::TrajectoryFitResult fit =
-        estimation::fit_trajectory(measurements, segment.t_start_s, fit_options);
-    nlohmann::json entry;
-    entry["t_start"] = segment.t_start_s;
-    entry["t_end"] = segment.t_end_s;
-    entry["samples"] = measurements.size();
-    entry["p0"] = to_json(fit.p_world);
-    entry["v0"] = to_json(fit.v_world);
-    entry["k"] = fit.drag_k;
-    entry["spin"] = fit_options.fit_spin ? to_json(fit.spin_world) : nlohmann::json(nullptr);
-    entry["rms_m"] = fit.rms_m;
-    entry["max_residual_m"] = fit.max_residual_m;
-    entry["covariance"] = to_json(fit.covariance);
-    out["segments"].push_back(entry);
-    if (!args.json) {
-      char v0[64];
-      char spin[64] = "-";
-      std::snprintf(v0, sizeof v0, "(%.2f, %.2f, %.2f)", fit.v_world.x(), fit.v_world.y(),
-                    fit.v_world.z());
-      if (fit_options.fit_spin) {
-        std::snprintf(spin, sizeof spin, "(%.0f, %.0f, %.0f)", fit.spin_world.x(),
-                      fit.spin_world.y(), fit.spin_world.z());
+  std::size_t s = 0;
+  std::size_t not_converged = 0;
+  const auto fit_block = [&](const estimation::Track& block,
+                             std::span<const estimation::FlightSegment> segments) {
+    for (const estimation::FlightSegment& segment : segments) {
+      const std::vector<estimation::Measurement> measurements =
+          estimation::segment_measurements(block, segment, args.sigma);
+      const estimation::TrajectoryFitResult fit =
+          estimation::fit_trajectory(measurements, segment.t_start_s, fit_options);
+      if (!fit.converged) {
+        ++not_converged;
+        std::cerr << "note: " << args.track << ": segment " << s << " (t " << segment.t_start_s
+                  << " to " << segment.t_end_s << " s): the fit did not converge (" << fit.message
+                  << ")\n";
       }
-      std::printf("%3zu %9.4f %9.4f %7zu %8.2f %8.2f %7.3f %24s %24s%s\n", s, segment.t_start_s,
-                  segment.t_end_s, measurements.size(), 1e3 * fit.rms_m, 1e3 * fit.max_residual_m,
-                  fit.drag_k, v0, spin, fit.converged ? "" : "  (not converged)");
+      if (segment.end_reason == estimation::SegmentEnd::kSampleCap) {
+        std::cerr << "note: " << args.track << ": segment " << s << " (t " << segment.t_start_s
+                  << " to " << segment.t_end_s << " s) is longer than the cap of "
+                  << estimation::SegmentStreamOptions{}.max_block_samples / 2
+                  << " samples per free flight: split there\n";
+      }
+      if (args.json) {
+        nlohmann::json entry;
+        entry["t_start"] = segment.t_start_s;
+        entry["t_end"] = segment.t_end_s;
+        entry["samples"] = measurements.size();
+        entry["p0"] = to_json(fit.p_world);
+        entry["v0"] = to_json(fit.v_world);
+        entry["k"] = fit.drag_k;
+        entry["spin"] = fit_options.fit_spin ? to_json(fit.spin_world) : nlohmann::json(nullptr);
+        entry["rms_m"] = fit.rms_m;
+        entry["max_residual_m"] = fit.max_residual_m;
+        entry["covariance"] = to_json(fit.covariance);
+        std::cout << (s == 0 ? "\n    " : ",\n    ") << entry.dump();
+      } else {
+        char v0[64];
+        char spin[64] = "-";
+        std::snprintf(v0, sizeof v0, "(%.2f, %.2f, %.2f)", fit.v_world.x(), fit.v_world.y(),
+                      fit.v_world.z());
+        if (fit_options.fit_spin) {
+          std::snprintf(spin, sizeof spin, "(%.0f, %.0f, %.0f)", fit.spin_world.x(),
+                        fit.spin_world.y(), fit.spin_world.z());
+        }
+        std::printf("%3zu %9.4f %9.4f %7zu %8.2f %8.2f %7.3f %24s %24s%s\n", s, segment.t_start_s,
+                    segment.t_end_s, measurements.size(), 1e3 * fit.rms_m, 1e3 * fit.max_residual_m,
+                    fit.drag_k, v0, spin, fit.converged ? "" : "  (not converged)");
+      }
+      ++s;
     }
+  };
+  estimation::stream_free_flights(reader, segmentation, {}, fit_block);
+  if (args.json) {
+    std::cout << (s == 0 ? "]\n}\n" : "\n  ]\n}\n");
+  } else {
+    std::printf("%zu free-flight segments%s\n", s,
+                not_converged > 0
+                    ? (", " + std::to_string(not_converged) + " fit(s) not converged").c_str()
+                    : "");
   }
-  if (args.json) std::cout << out.dump(2) << "\n";
+  std::cout.flush();
   return 0;
 }
 

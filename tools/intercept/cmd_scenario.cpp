@@ -92,7 +92,7 @@ Command add_scenario_command(CLI::App& root) {
   CLI::App* app = root.add_subcommand(
       "scenario",
       "Run one closed-loop episode of a scenario (A, B, C, D, E, plane, throw) in the sim; "
-      "defaults: the scenario's paper planner and the project's best estimator (ekf-drag-k), "
+      "defaults: the scenario's paper planner and the project's best estimator (ekf-drag-magnus), "
       "the rendered camera (point clouds through the PCL detector)");
   app->add_option("name", args->name, "Scenario name (intercept list scenarios)")->required();
   app->add_option("--estimator", args->estimator, "Estimator (intercept list estimators)");
