@@ -434,6 +434,17 @@ void SegmentStreamOptions::validate(const SegmentationOptions& segmentation) con
     msg << "segmentation: max_block_samples must be >= " << floor << ", got " << max_block_samples;
     throw Error(msg.str());
   }
+  // The re-scanned tail of a block must fit in its second half, so each block makes progress.
+  const std::size_t tail =
+      2 * static_cast<std::size_t>(std::max(segmentation.min_segment_samples, 0)) +
+      static_cast<std::size_t>(std::max(segmentation.confirm_samples, 0)) +
+      static_cast<std::size_t>(std::max(segmentation.max_refine_samples, 0));
+  if (max_block_samples / 2 <= tail) {
+    std::ostringstream msg;
+    msg << "segmentation: max_block_samples must be > 2 x (2 min_segment_samples + confirm_samples"
+        << " + max_refine_samples) = " << 2 * tail << ", got " << max_block_samples;
+    throw Error(msg.str());
+  }
 }
 
 SegmentStreamStats stream_free_flights(TrackReader& reader, const SegmentationOptions& options,
@@ -454,16 +465,15 @@ SegmentStreamStats stream_free_flights(TrackReader& reader, const SegmentationOp
   block.samples.reserve(cap);
   std::optional<Eigen::Vector3d> noise;
   bool end_of_stream = false;
+  // One sample read ahead, so a block that ends exactly with the stream is known to be the last.
+  std::optional<TrackSample> ahead = reader.next();
   while (!end_of_stream) {
-    while (block.samples.size() < cap) {
-      std::optional<TrackSample> sample = reader.next();
-      if (!sample) {
-        end_of_stream = true;
-        break;
-      }
-      block.samples.push_back(*sample);
+    while (block.samples.size() < cap && ahead) {
+      block.samples.push_back(*ahead);
       ++stats.samples;
+      ahead = reader.next();
     }
+    end_of_stream = !ahead;
     if (block.samples.empty()) break;
     if (!noise) noise = default_noise(block, options);
     std::vector<FlightSegment> segments;

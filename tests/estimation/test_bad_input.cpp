@@ -129,6 +129,26 @@ TEST(StreamSegmentation, SmallBlocksFindTheSameFlightsAsTheWholeTrack) {
   }
 }
 
+TEST(StreamSegmentation, ATrackOfExactlyOneBlockIsOneFinalBlockNotASplit) {
+  // GIVEN a flight track streamed with a block exactly as long as the track
+  SegmentationOptions options;
+  options.noise_sigma_m = 0.002;
+  const std::string text = flights_text(1, 40);
+  std::istringstream in(text);
+  const Track track = read_track(in, "mem.csv");
+  ASSERT_GE(track.size(), 80u);
+  const std::vector<FlightSegment> whole = segment_free_flights(track, options);
+  ASSERT_EQ(whole.size(), 1u);
+  // WHEN streamed
+  const Streamed streamed = stream(text, options, track.size());
+  // THEN it is one block, the flight ends with the track (not split at a cap)
+  EXPECT_EQ(streamed.stats.blocks, 1u);
+  EXPECT_EQ(streamed.stats.split_segments, 0u);
+  ASSERT_EQ(streamed.segments.size(), 1u);
+  EXPECT_EQ(streamed.segments[0].end_reason, whole[0].end_reason);
+  EXPECT_EQ(streamed.samples[0], whole[0].sample_count());
+}
+
 TEST(StreamSegmentation, AFlightLongerThanHalfABlockIsSplitAtTheCapAndSaysSo) {
   // GIVEN one 101-sample flight streamed in blocks of 80 (the cap per flight is 40)
   SegmentationOptions options;
@@ -163,6 +183,17 @@ TEST(StreamSegmentation, BadOptionsAndEmptyStreamsThrowNamingThem) {
     return std::string("no error");
   };
   EXPECT_NE(error("t,x,y,z\n0,1,2,3\n", 10).find("max_block_samples"), std::string::npos);
+  {
+    // a tail (confirm_samples) that would not fit in half a block
+    std::istringstream in("t,x,y,z\n0,1,2,3\n");
+    TrackReader reader(in, "mem.csv");
+    SegmentationOptions options;
+    options.confirm_samples = 100;
+    SegmentStreamOptions stream_options;
+    stream_options.max_block_samples = 80;
+    EXPECT_THROW(stream_free_flights(reader, options, stream_options, [](const Track&, auto) {}),
+                 Error);
+  }
   EXPECT_NE(error("t,x,y,z\n", 1024).find("mem.csv:1: header only"), std::string::npos);
   EXPECT_NE(error("", 1024).find("mem.csv:1: empty"), std::string::npos);
   EXPECT_NE(error("t,x,y,z\n0,1,2,3\n0.1,1,x,3\n", 1024).find("mem.csv:3:"), std::string::npos);

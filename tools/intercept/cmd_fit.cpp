@@ -4,6 +4,7 @@
 // "(not converged)" in the table and with a note on stderr.
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -30,6 +31,13 @@ struct FitArgs : TrackInputArgs {
 // memory stays bounded however long the file (segmentation.hpp, "Streaming").
 int run_fit(const FitArgs& args) {
   validate_track_input(args);
+  std::error_code status_error;
+  if (std::filesystem::exists(args.track, status_error) &&
+      !std::filesystem::is_regular_file(args.track, status_error)) {
+    throw Error(args.track +
+                ": fit needs a regular file (it reads it twice: checked, then streamed); save a "
+                "pipe's output to a file first");
+  }
   estimation::ReadOptions read_options;
   read_options.up = estimation::parse_up_axis(args.up);
   read_options.skip_bad_rows = args.skip_bad_rows;
@@ -72,9 +80,10 @@ int run_fit(const FitArgs& args) {
       }
       if (segment.end_reason == estimation::SegmentEnd::kSampleCap) {
         std::cerr << "note: " << args.track << ": segment " << s << " (t " << segment.t_start_s
-                  << " to " << segment.t_end_s << " s) is longer than the cap of "
-                  << estimation::SegmentStreamOptions{}.max_block_samples / 2
-                  << " samples per free flight: split there\n";
+                  << " to " << segment.t_end_s
+                  << " s) was still in flight at the end of a streaming block of "
+                  << estimation::SegmentStreamOptions{}.max_block_samples
+                  << " samples (it started in the block's first half): split there\n";
       }
       if (args.json) {
         nlohmann::json entry;

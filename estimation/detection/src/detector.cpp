@@ -89,7 +89,9 @@ void DetectorOptions::validate() const {
           "in [value_min, 1]", hsv.value_max);
   require(positive(fringe_sigma), "fringe_sigma", "finite and > 0", fringe_sigma);
   require(positive(gate_sigma), "gate_sigma", "finite and > 0", gate_sigma);
-  require(positive(ball_radius_m), "ball_radius_m", "finite and > 0", ball_radius_m);
+  // Bounded: a huge radius pushes the centre to infinity (found by fuzzing, 1e308).
+  require(positive(ball_radius_m) && ball_radius_m <= 1.0, "ball_radius_m", "in (0, 1] m",
+          ball_radius_m);
   require(std::isfinite(pixel_dropout) && pixel_dropout >= 0.0 && pixel_dropout < 1.0,
           "pixel_dropout", "in [0, 1)", pixel_dropout);
   require(min_points >= 1, "min_points", ">= 1", min_points);

@@ -45,33 +45,39 @@ bool has_field(const pcl::PCLPointCloud2& blob, const char* name) {
 }
 
 // PCL's readHeader allocates POINTS (or WIDTH x HEIGHT) x point size bytes before it looks at
-// the data, so a tiny file claiming 1e9 points would allocate gigabytes (found by fuzzing).
+// the data, so a tiny file claiming 4e9 points would allocate gigabytes (found by fuzzing).
 // Refuse a header whose points could not fit in the file: binary data holds point_step bytes a
 // point, ASCII at least 2 bytes a value, LZF (binary_compressed) expands at most ~88 times.
+// Like PCL, keys match by prefix and are read on every line (PCL reads on past DATA); the
+// largest claim counts.
 void check_header_size(const std::string& path, std::uintmax_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   double width = 1.0, height = 1.0, points = 0.0, step = 0.0;
   std::vector<double> sizes, counts;
-  while (std::getline(in, line) && static_cast<std::uintmax_t>(in.tellg()) < (1u << 16)) {
+  const auto first = [](const std::vector<double>& v) { return v.empty() ? 0.0 : v[0]; };
+  while (std::getline(in, line)) {
     std::istringstream words(line);
     std::string key;
     words >> key;
     std::vector<double> values;
     for (double v = 0.0; words >> v;) values.push_back(v);
-    if (key == "WIDTH" && !values.empty()) width = values[0];
-    if (key == "HEIGHT" && !values.empty()) height = values[0];
-    if (key == "POINTS" && !values.empty()) points = values[0];
-    if (key == "SIZE") sizes = values;
-    if (key == "COUNT") counts = values;
-    if (key == "DATA") break;
+    if (key.rfind("WIDTH", 0) == 0) width = std::max(width, first(values));
+    if (key.rfind("HEIGHT", 0) == 0) height = std::max(height, first(values));
+    if (key.rfind("POINTS", 0) == 0) points = std::max(points, first(values));
+    if (key.rfind("SIZE", 0) == 0) sizes = values;
+    if (key.rfind("COUNT", 0) == 0) counts = values;
+    double line_step = 0.0;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      line_step += sizes[i] * (i < counts.size() ? counts[i] : 1.0);
+    }
+    step = std::max(step, line_step);
   }
-  for (std::size_t i = 0; i < sizes.size(); ++i)
-    step += sizes[i] * (i < counts.size() ? counts[i] : 1.0);
-  const double claimed = std::max(points, width * height) * std::max(step, 1.0);
-  if (claimed > 128.0 * static_cast<double>(file_bytes) + 65536.0) {
+  const double claimed_points = std::max(points, width * height);
+  const double claimed = claimed_points * std::max(step, 1.0);
+  if (!(claimed <= 128.0 * static_cast<double>(file_bytes) + 65536.0)) {
     std::ostringstream msg;
-    msg << "header claims " << std::max(points, width * height) << " points (" << claimed
+    msg << "header claims " << claimed_points << " points (" << claimed
         << " bytes), more than the file's " << file_bytes << " bytes can hold";
     fail(path, msg.str());
   }
