@@ -112,7 +112,19 @@ TEST_F(DetectionIo, BadFilesThrowNamingTheFile) {
            {write_text("empty.pcd", ""), "not a PCD file"},
            {path("cut_binary.pcd"), "not a readable PCD file"},
            {path("cut_ascii.pcd"), "not a readable PCD file"},
-           {path("xyz.pcd"), "no 'rgb' or 'rgba' field"}}) {
+           {path("xyz.pcd"), "no 'rgb' or 'rgba' field"},
+           {write_text("count0.pcd",
+                       "VERSION .7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 0 1 0 1\n"
+                       "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3 0\n"),
+            "COUNT 0 is not a count"},
+           {write_text("size3.pcd",
+                       "VERSION .7\nFIELDS x y z rgb\nSIZE 4 3 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+                       "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3 0\n"),
+            "SIZE 3 is not"},
+           {write_text("few_sizes.pcd",
+                       "VERSION .7\nFIELDS x y z rgb\nSIZE 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+                       "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3 0\n"),
+            "2 SIZE values for 4 FIELDS"}}) {
     const std::string message = error_of([&file = file] { detection::read_pcd(file); });
     EXPECT_EQ(message.rfind(file + ": ", 0), 0u) << message;
     EXPECT_NE(message.find(needle), std::string::npos) << message;

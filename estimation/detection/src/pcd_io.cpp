@@ -6,6 +6,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -55,6 +56,7 @@ void check_header_size(const std::string& path, std::uintmax_t file_bytes) {
   std::string line;
   double width = 1.0, height = 1.0, points = 0.0, step = 0.0;
   std::vector<double> sizes, counts;
+  std::size_t fields = 0;
   const auto first = [](const std::vector<double>& v) { return v.empty() ? 0.0 : v[0]; };
   while (std::getline(in, line)) {
     std::istringstream words(line);
@@ -65,8 +67,34 @@ void check_header_size(const std::string& path, std::uintmax_t file_bytes) {
     if (key.rfind("WIDTH", 0) == 0) width = std::max(width, first(values));
     if (key.rfind("HEIGHT", 0) == 0) height = std::max(height, first(values));
     if (key.rfind("POINTS", 0) == 0) points = std::max(points, first(values));
+    if (key.rfind("FIELDS", 0) == 0) {
+      std::istringstream names(line.substr(key.size()));
+      fields = 0;
+      for (std::string name; names >> name;) ++fields;
+    }
     if (key.rfind("SIZE", 0) == 0) sizes = values;
     if (key.rfind("COUNT", 0) == 0) counts = values;
+    // PCL trusts these (a COUNT of 0 or a SIZE of 3 corrupts its heap): byte sizes 1, 2, 4, 8 and
+    // counts >= 1 only, one per field.
+    for (const std::vector<double>* list : {&sizes, &counts}) {
+      for (const double v : *list) {
+        const bool is_size = list == &sizes;
+        const bool ok = is_size ? (v == 1.0 || v == 2.0 || v == 4.0 || v == 8.0)
+                                : (v >= 1.0 && v == std::floor(v) && v <= 1e6);
+        if (!ok) {
+          std::ostringstream msg;
+          msg << "header: " << (is_size ? "SIZE" : "COUNT") << " " << v
+              << (is_size ? " is not 1, 2, 4 or 8 bytes" : " is not a count >= 1");
+          fail(path, msg.str());
+        }
+      }
+      if (fields > 0 && !list->empty() && list->size() != fields) {
+        std::ostringstream msg;
+        msg << "header: " << list->size() << " " << (list == &sizes ? "SIZE" : "COUNT")
+            << " values for " << fields << " FIELDS";
+        fail(path, msg.str());
+      }
+    }
     double line_step = 0.0;
     for (std::size_t i = 0; i < sizes.size(); ++i) {
       line_step += sizes[i] * (i < counts.size() ? counts[i] : 1.0);
