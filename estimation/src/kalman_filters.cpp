@@ -141,81 +141,18 @@ struct DragProcess {
   double q_;
 };
 
+// ekf-drag-k (WithSpin = false): [p, v, k]; ekf-drag-magnus (true): [p, v, k, w].
+template <bool WithSpin>
 struct DragKProcess {
-  static constexpr int kDim = 7;
-  static constexpr const char* kName = "ekf-drag-k";
+  static constexpr int kDim = WithSpin ? 10 : 7;
+  static constexpr const char* kName = WithSpin ? "ekf-drag-magnus" : "ekf-drag-k";
   using State = Eigen::Matrix<double, kDim, 1>;
   using Jacobian = Eigen::Matrix<double, kDim, kDim>;
-  using Jet = ceres::Jet<double, 4>;  // seeded on v (0..2) and k (3)
+  // Seeded on v (0..2), k (3) and, with spin, w (4..6); padded to SIMD packets.
+  static constexpr int kSeeds = WithSpin ? 7 : 4;
+  using Jet = ceres::Jet<double, WithSpin ? 8 : 4>;
 
   explicit DragKProcess(const EstimatorConfig& config)
-      : model_(config.common.model),
-        max_substep_s_(config.kalman.max_substep_s),
-        k_initial_(config.kalman.k_initial),
-        k_variance_(config.kalman.k_sigma * config.kalman.k_sigma),
-        k_noise_psd_(config.kalman.k_noise_psd),
-        q_(config.kalman.accel_noise_psd) {}
-
-  Eigen::Vector3d acceleration(const State& x) const {
-    return model_.acceleration_with_k(Eigen::Vector3d(x.segment<3>(3)), x(6),
-                                      Eigen::Vector3d::Zero().eval());
-  }
-
-  bool predict(const State& x, double dt, State& x_next, Jacobian& F) const {
-    Vector3<Jet> p;
-    Vector3<Jet> v;
-    for (int i = 0; i < 3; ++i) {
-      p(i) = Jet(x(i));
-      v(i) = Jet(x(i + 3), i);
-    }
-    const Jet k(x(6), 3);
-    const Vector3<Jet> no_spin = Vector3<Jet>::Zero();
-    detail::integrate_flight(p, v, dt, detail::substep_count(dt, max_substep_s_),
-                             [&](const Vector3<Jet>& velocity) {
-                               return model_.acceleration_with_k(velocity, k, no_spin);
-                             });
-    F.setIdentity();
-    for (int i = 0; i < 3; ++i) {
-      x_next(i) = p(i).a;
-      x_next(i + 3) = v(i).a;
-      F.block<1, 3>(i, 3) = p(i).v.head<3>().transpose();
-      F(i, 6) = p(i).v(3);
-      F.block<1, 3>(i + 3, 3) = v(i).v.head<3>().transpose();
-      F(i + 3, 6) = v(i).v(3);
-    }
-    x_next(6) = x(6);
-    return x_next.allFinite() && F.allFinite();
-  }
-  void add_process_noise(Jacobian& P, double dt) const {
-    detail::add_white_acceleration_noise(P, q_, dt);
-    P(6, 6) += k_noise_psd_ * dt;
-  }
-  void start_extra(State& x, Jacobian& P) const {
-    x(6) = k_initial_;
-    P(6, 6) = k_variance_;
-  }
-  // A negative drag is unphysical (and refused by the predictor): the mean is
-  // projected onto k >= 0, the covariance kept.
-  void constrain(State& x) const { x(6) = std::max(x(6), 0.0); }
-  void fill_estimate(const State& x, Estimate& estimate) const { estimate.drag_k = x(6); }
-
-  prediction::FlightModel model_;
-  double max_substep_s_;
-  double k_initial_;
-  double k_variance_;
-  double k_noise_psd_;
-  double q_;
-};
-
-struct DragMagnusProcess {
-  static constexpr int kDim = 10;
-  static constexpr const char* kName = "ekf-drag-magnus";
-  using State = Eigen::Matrix<double, kDim, 1>;
-  using Jacobian = Eigen::Matrix<double, kDim, kDim>;
-  // Seeded on v (0..2), k (3) and w (4..6); the 8th slot pads to SIMD packets.
-  using Jet = ceres::Jet<double, 8>;
-
-  explicit DragMagnusProcess(const EstimatorConfig& config)
       : model_(config.common.model),
         max_substep_s_(config.kalman.max_substep_s),
         k_initial_(config.kalman.k_initial),
@@ -225,19 +162,26 @@ struct DragMagnusProcess {
         spin_noise_psd_(config.kalman.spin_noise_psd),
         q_(config.kalman.accel_noise_psd) {}
 
+  static Eigen::Vector3d spin_of(const State& x) {
+    if constexpr (WithSpin) {
+      return x.template tail<3>();
+    } else {
+      return Eigen::Vector3d::Zero();
+    }
+  }
+
   Eigen::Vector3d acceleration(const State& x) const {
-    return model_.acceleration_with_k(Eigen::Vector3d(x.segment<3>(3)), x(6),
-                                      Eigen::Vector3d(x.segment<3>(7)));
+    return model_.acceleration_with_k(Eigen::Vector3d(x.template segment<3>(3)), x(6), spin_of(x));
   }
 
   bool predict(const State& x, double dt, State& x_next, Jacobian& F) const {
     Vector3<Jet> p;
     Vector3<Jet> v;
-    Vector3<Jet> spin;
+    Vector3<Jet> spin = Vector3<Jet>::Zero();
     for (int i = 0; i < 3; ++i) {
       p(i) = Jet(x(i));
       v(i) = Jet(x(i + 3), i);
-      spin(i) = Jet(x(i + 7), i + 4);
+      if constexpr (WithSpin) spin(i) = Jet(x(i + 7), i + 4);
     }
     const Jet k(x(6), 3);
     detail::integrate_flight(p, v, dt, detail::substep_count(dt, max_substep_s_),
@@ -248,27 +192,33 @@ struct DragMagnusProcess {
     for (int i = 0; i < 3; ++i) {
       x_next(i) = p(i).a;
       x_next(i + 3) = v(i).a;
-      F.block<1, 7>(i, 3) = p(i).v.head<7>().transpose();
-      F.block<1, 7>(i + 3, 3) = v(i).v.head<7>().transpose();
+      F.template block<1, kSeeds>(i, 3) = p(i).v.template head<kSeeds>().transpose();
+      F.template block<1, kSeeds>(i + 3, 3) = v(i).v.template head<kSeeds>().transpose();
     }
-    x_next.tail<4>() = x.tail<4>();
+    x_next.template tail<kDim - 6>() = x.template tail<kDim - 6>();
     return x_next.allFinite() && F.allFinite();
   }
   void add_process_noise(Jacobian& P, double dt) const {
     detail::add_white_acceleration_noise(P, q_, dt);
     P(6, 6) += k_noise_psd_ * dt;
-    P.bottomRightCorner<3, 3>().diagonal().array() += spin_noise_psd_ * dt;
+    if constexpr (WithSpin) {
+      P.template bottomRightCorner<3, 3>().diagonal().array() += spin_noise_psd_ * dt;
+    }
   }
   void start_extra(State& x, Jacobian& P) const {
     x(6) = k_initial_;
     P(6, 6) = k_variance_;
-    x.tail<3>().setZero();
-    P.bottomRightCorner<3, 3>().diagonal().setConstant(spin_variance_);
+    if constexpr (WithSpin) {
+      x.template tail<3>().setZero();
+      P.template bottomRightCorner<3, 3>().diagonal().setConstant(spin_variance_);
+    }
   }
+  // A negative drag is unphysical (and refused by the predictor): the mean is
+  // projected onto k >= 0, the covariance kept.
   void constrain(State& x) const { x(6) = std::max(x(6), 0.0); }
   void fill_estimate(const State& x, Estimate& estimate) const {
     estimate.drag_k = x(6);
-    estimate.spin_world = x.tail<3>();
+    if constexpr (WithSpin) estimate.spin_world = spin_of(x);
   }
 
   prediction::FlightModel model_;
@@ -447,10 +397,10 @@ std::unique_ptr<Estimator> make_ekf_drag(const EstimatorConfig& config) {
   return std::make_unique<KalmanFilterEstimator<DragProcess>>(config);
 }
 std::unique_ptr<Estimator> make_ekf_drag_k(const EstimatorConfig& config) {
-  return std::make_unique<KalmanFilterEstimator<DragKProcess>>(config);
+  return std::make_unique<KalmanFilterEstimator<DragKProcess<false>>>(config);
 }
 std::unique_ptr<Estimator> make_ekf_drag_magnus(const EstimatorConfig& config) {
-  return std::make_unique<KalmanFilterEstimator<DragMagnusProcess>>(config);
+  return std::make_unique<KalmanFilterEstimator<DragKProcess<true>>>(config);
 }
 }  // namespace detail
 
