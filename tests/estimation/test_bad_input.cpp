@@ -223,40 +223,6 @@ TEST(TrackScan, ScansWithoutKeepingAndThrowsLikeTheReader) {
 }
 
 // ---------------------------------------------------------------------------
-// Absurd configurations: every estimator refuses them at construction, naming the field.
-
-TEST(EstimatorBadConfig, AbsurdBallAndAirParametersThrowNamingTheField) {
-  struct Case {
-    const char* field;
-    std::function<void(EstimatorConfig&)> spoil;
-  };
-  const std::vector<Case> cases = {
-      {"mass", [](EstimatorConfig& c) { c.common.model.ball.mass_kg = -0.0027; }},
-      {"mass", [](EstimatorConfig& c) { c.common.model.ball.mass_kg = 0.0; }},
-      {"diameter", [](EstimatorConfig& c) { c.common.model.ball.diameter_m = -0.04; }},
-      {"density", [](EstimatorConfig& c) { c.common.model.air.density_kg_m3 = kNaN; }},
-      {"gap_reset_s", [](EstimatorConfig& c) { c.common.gap_reset_s = kInf; }},
-      {"max_substep_s", [](EstimatorConfig& c) { c.kalman.max_substep_s = 0.0; }},
-      {"integration_dt_s", [](EstimatorConfig& c) { c.window_fit.integration_dt_s = 0.0; }},
-      {"max_iterations", [](EstimatorConfig& c) { c.window_fit.max_iterations = 0; }},
-      {"max_iterations", [](EstimatorConfig& c) { c.smoother.max_iterations = -1; }},
-  };
-  for (const std::string& name : estimator_names()) {
-    for (const Case& c : cases) {
-      EstimatorConfig config;
-      c.spoil(config);
-      try {
-        make_estimator(name, config);
-        ADD_FAILURE() << name << ": no exception for " << c.field;
-      } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find(c.field), std::string::npos)
-            << name << ": '" << e.what() << "' does not name " << c.field;
-      }
-    }
-  }
-}
-
-// ---------------------------------------------------------------------------
 // An Estimate with a non-finite entry, handed to the predictor through
 // to_ball_state(), is refused with kNotFinite (or kBadCovariance for the
 // covariance), never integrated.

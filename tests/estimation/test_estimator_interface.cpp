@@ -80,6 +80,20 @@ TEST(EstimatorRegistry, InvalidConfigThrowsNamingTheField) {
          c.kalman.max_substep_s = std::numeric_limits<double>::quiet_NaN();
        }},
       {"ukf_alpha", [](EstimatorConfig& c) { c.kalman.ukf_alpha = 2.0; }},
+      // absurd ball, air and step parameters
+      {"mass", [](EstimatorConfig& c) { c.common.model.ball.mass_kg = -0.0027; }},
+      {"mass", [](EstimatorConfig& c) { c.common.model.ball.mass_kg = 0.0; }},
+      {"diameter", [](EstimatorConfig& c) { c.common.model.ball.diameter_m = -0.04; }},
+      {"density",
+       [](EstimatorConfig& c) {
+         c.common.model.air.density_kg_m3 = std::numeric_limits<double>::quiet_NaN();
+       }},
+      {"gap_reset_s",
+       [](EstimatorConfig& c) { c.common.gap_reset_s = std::numeric_limits<double>::infinity(); }},
+      {"max_substep_s", [](EstimatorConfig& c) { c.kalman.max_substep_s = 0.0; }},
+      {"integration_dt_s", [](EstimatorConfig& c) { c.window_fit.integration_dt_s = 0.0; }},
+      {"max_iterations", [](EstimatorConfig& c) { c.window_fit.max_iterations = 0; }},
+      {"max_iterations", [](EstimatorConfig& c) { c.smoother.max_iterations = -1; }},
   };
   for (const std::string& name : estimator_names()) {
     for (const Case& c : cases) {
