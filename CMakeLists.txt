@@ -9,6 +9,8 @@ include(InterceptHelpers)
 
 option(INTERCEPT_BUILD_TESTS "Build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
 option(INTERCEPT_BUILD_TOOLS "Build the intercept command-line tool and benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(INTERCEPT_BUILD_BENCH "Build the Google Benchmark binary (needs INTERCEPT_BUILD_TOOLS)"
+       ${INTERCEPT_BUILD_TOOLS})
 option(INTERCEPT_WARNINGS_AS_ERRORS "Treat warnings in intercept's own code as errors" ${PROJECT_IS_TOP_LEVEL})
 set(INTERCEPT_SANITIZE "" CACHE STRING
     "Sanitizers for every intercept target, e.g. address;undefined (clang or GCC); empty: none")

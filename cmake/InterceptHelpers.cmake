@@ -2,19 +2,28 @@
 
 # Instrumentation for every intercept target (called by intercept_target_warnings, so every
 # library, executable and test gets it): INTERCEPT_SANITIZE (e.g. "address;undefined") adds
-# -fsanitize=... with frame pointers, -O1 -g and UBSan aborting on the first report;
+# -fsanitize=... with frame pointers, -O2, line tables and UBSan aborting on the first report
+# (with clang, UBSan skips third-party headers: cmake/sanitizer-ignorelist.txt);
 # INTERCEPT_BUILD_FUZZERS adds libFuzzer's coverage instrumentation (-fsanitize=fuzzer-no-link;
 # the fuzz executables link -fsanitize=fuzzer themselves, tests/fuzz). Both empty/OFF (the
 # default, the Release build): nothing is added. The link options are PUBLIC so anything
 # linking an instrumented static library (the installed package's consumer too) gets the runtime.
+set(intercept_sanitizer_ignorelist "${CMAKE_CURRENT_LIST_DIR}/sanitizer-ignorelist.txt")
 function(intercept_target_instrumentation target)
   if(INTERCEPT_SANITIZE)
     list(JOIN INTERCEPT_SANITIZE "," sanitizers)
-    # -O1 -g after the build type's flags: fast enough for the sim campaigns, exact stacks.
+    # After the build type's flags: -O2 because Eigen's and Ceres' templates need the inliner
+    # (at -O1 the Monte-Carlo tests ran ~30x slower than Release); line tables are all the
+    # sanitizers' stack traces need and build much faster than full debug information.
     target_compile_options(${target} PRIVATE -fsanitize=${sanitizers} -fno-omit-frame-pointer
-                                             -O1 -g)
+                                             -O2 -gline-tables-only)
     if("undefined" IN_LIST INTERCEPT_SANITIZE)
       target_compile_options(${target} PRIVATE -fno-sanitize-recover=undefined)
+      if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+        # UBSan for intercept's code, not third-party headers (why: the list's comment).
+        target_compile_options(${target} PRIVATE
+          -fsanitize-ignorelist=${intercept_sanitizer_ignorelist})
+      endif()
     endif()
     target_link_options(${target} PUBLIC -fsanitize=${sanitizers})
   endif()

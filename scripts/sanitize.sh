@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Builds intercept with clang, AddressSanitizer and UndefinedBehaviorSanitizer
-# (every intercept target; -O1 -g) in build-asan/ and runs the whole test
-# suite there (unit, integration, CLI, consumer, and the fuzz targets' short
-# seed runs; not the notebooks, which the normal suite executes). The same tree carries libFuzzer's coverage instrumentation and
-# the fuzz executables, which scripts/fuzz.sh runs.
+# (every intercept target; -O2, line tables; UBSan skips third-party headers:
+# cmake/sanitizer-ignorelist.txt) in build-asan/ and runs the whole test suite
+# there (unit, integration, CLI, consumer, and the fuzz targets' short seed
+# runs; not the notebooks, which the normal suite executes, nor the benchmark).
+# The same tree carries libFuzzer's coverage instrumentation and the fuzz
+# executables, which scripts/fuzz.sh runs. About 8.5 min to build and 6.5 min
+# to test on the 2-core machine.
 #   scripts/sanitize.sh                 # deps, configure, build, ctest
 #   scripts/sanitize.sh --build-only    # deps, configure, build (used by fuzz.sh)
 #   scripts/sanitize.sh -R integration  # extra arguments go to ctest
@@ -31,7 +34,7 @@ fi
 start=$(date +%s)
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
-  "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON
+  "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON -DINTERCEPT_BUILD_BENCH=OFF
 cmake --build "$build" -j"$(nproc)"
 echo "sanitize: build took $(( $(date +%s) - start )) s"
 [ "$build_only" -eq 1 ] && exit 0

@@ -22,7 +22,10 @@ target_link_libraries(intercept PRIVATE intercept_cli)
 intercept_target_warnings(intercept)
 install(TARGETS intercept RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# Google Benchmark binary: build/bin/intercept_bench.
+# Google Benchmark binary: build/bin/intercept_bench (not in the sanitizer tree: speed there means nothing).
+if(NOT INTERCEPT_BUILD_BENCH)
+  return()
+endif()
 find_package(benchmark REQUIRED)
 add_executable(intercept_bench
   bench/bench_prediction.cpp

@@ -18,7 +18,8 @@
 // to N. The first sample of a track is kInitializing.
 //
 // No outlier gate (the paper has none). Non-finite and stale measurements are
-// rejected with their status; a gap longer than CommonOptions::gap_reset_s
+// rejected with their status, and so (kNumericalFailure, queue unchanged) is a
+// finite one whose regression overflows; a gap longer than CommonOptions::gap_reset_s
 // empties the queue and starts it again from the new sample (kReset).
 
 #include <Eigen/Core>
@@ -45,12 +46,30 @@ class PaperQueueEstimator final : public Estimator {
     if (const auto settled = detail::settle_admission(
             clock_.admit(measurement, gap_reset_s_), measurement, [this](const Measurement& first) {
               clear_queue();
-              push(first);
+              push(first);  // one sample: no regression yet, nothing to overflow
+              clock_.accept(first.t_s);
             })) {
       result.status = *settled;
       return result;
     }
+    // Finite input can still overflow the regression (|p| ~ 1e306 m, or times
+    // 1e-300 s apart): such an update is refused and the queue kept as it was.
+    const Slot overwritten{times_[static_cast<std::size_t>(head_)],
+                           positions_[static_cast<std::size_t>(head_)]};
+    const int head_before = head_;
+    const int count_before = count_;
+    const Eigen::Vector3d velocity_before = velocity_;
     push(measurement);
+    if (!velocity_.allFinite()) {
+      head_ = head_before;
+      count_ = count_before;
+      velocity_ = velocity_before;
+      times_[static_cast<std::size_t>(head_)] = overwritten.t_s;
+      positions_[static_cast<std::size_t>(head_)] = overwritten.p_world;
+      result.status = UpdateStatus::kNumericalFailure;
+      return result;
+    }
+    clock_.accept(measurement.t_s);
     result.status = UpdateStatus::kAccepted;
     return result;
   }
@@ -82,9 +101,13 @@ class PaperQueueEstimator final : public Estimator {
     velocity_.setZero();
   }
 
+  struct Slot {
+    double t_s;
+    Eigen::Vector3d p_world;
+  };
+
   // Appends to the ring (dropping the oldest when full) and refits Eq. 1.
   void push(const Measurement& measurement) {
-    clock_.accept(measurement.t_s);
     times_[static_cast<std::size_t>(head_)] = measurement.t_s;
     positions_[static_cast<std::size_t>(head_)] = measurement.p_world;
     head_ = (head_ + 1) % capacity_;

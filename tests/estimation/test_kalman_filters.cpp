@@ -116,7 +116,8 @@ TEST(EkfDragK, DragParameterStaysNonNegativeOnADragFreeTruth) {
     o.stop = prediction::StopRule::horizon(0.1);
     return o;
   }());
-  int at_zero = 0;
+  int at_zero = 0;  // estimates with k on the bound, over every update of every seed
+  int estimates = 0;
   for (std::uint32_t seed = 1; seed <= 10; ++seed) {
     SyntheticTrackOptions options;
     options.truth.drag = prediction::DragModel::direct_k(0.0);
@@ -131,14 +132,18 @@ TEST(EkfDragK, DragParameterStaysNonNegativeOnADragFreeTruth) {
       if (!estimate) continue;
       // THEN k never goes negative, and every estimate is one the predictor takes
       ASSERT_GE(*estimate->drag_k, 0.0) << "seed " << seed << " t " << m.t_s;
+      ++estimates;
+      at_zero += *estimate->drag_k == 0.0 ? 1 : 0;
       prediction::PredictedPath path;
       ASSERT_EQ(predictor.predict(estimate->to_ball_state(), path), prediction::PredictStatus::kOk);
     }
     const double k = *filter->estimate()->drag_k;
-    at_zero += k == 0.0 ? 1 : 0;
     // AND it ends near the true 0
     EXPECT_LT(k, 0.01) << "seed " << seed;
   }
+  // (Counting only the final estimates, GCC's build had some at 0 and clang's none.)
+  std::cout << "[ measured ] ekf-drag-k on drag-free throws: " << at_zero << " of " << estimates
+            << " estimates with k on the bound 0\n";
   EXPECT_GT(at_zero, 0) << "the constraint was never active: the test proves nothing";
 }
 

@@ -131,5 +131,27 @@ TEST(PaperQueue, ResetForgetsEverything) {
   EXPECT_EQ(estimator->update(at(0.5, {0, 0, 0})).status, UpdateStatus::kInitializing);
 }
 
+// Found by fuzz_estimator_stream: a finite but absurd detection made the
+// regression overflow and the accepted estimate carry an infinite velocity.
+TEST(PaperQueue, AFiniteDetectionThatOverflowsTheRegressionIsRefusedAndKeepsTheQueue) {
+  // GIVEN a full queue on the line x = 2 t
+  auto estimator = make_estimator("paper-queue");
+  for (int i = 0; i < 5; ++i) estimator->update(at(0.01 * i, Eigen::Vector3d(0.02 * i, 0, 0)));
+  const auto before = estimator->estimate();
+  ASSERT_TRUE(before.has_value());
+  // WHEN a detection 1.5e308 m away arrives (finite; the slope, ~1e309 m/s, is not)
+  const UpdateStatus status = estimator->update(at(0.05, {0.1, 1.5e308, 0.0})).status;
+  // THEN it is a numerical failure, the estimate is the previous one bit for bit,
+  EXPECT_EQ(status, UpdateStatus::kNumericalFailure);
+  const auto after = estimator->estimate();
+  ASSERT_TRUE(after.has_value());
+  EXPECT_EQ(after->t_s, before->t_s);
+  EXPECT_EQ(after->p_world, before->p_world);
+  EXPECT_EQ(after->v_world, before->v_world);
+  // AND the queue goes on as if the detection had not come (0.05 s is not stale now)
+  EXPECT_EQ(estimator->update(at(0.05, {0.1, 0.0, 0.0})).status, UpdateStatus::kAccepted);
+  EXPECT_VEC_NEAR(estimator->estimate()->v_world, Eigen::Vector3d(2.0, 0.0, 0.0), 1e-9);
+}
+
 }  // namespace
 }  // namespace intercept::estimation

@@ -354,9 +354,12 @@ TEST(CeresDrag, ANonConvergedFitMidTrackFallsBackToThePreviousEstimate) {
     SCOPED_TRACE(name);
     // GIVEN a tight iteration budget and a track with 8 cm kicks every 9th frame
     // (past the gate: after the outlier guard, the Huber-robust fit needs more
-    // iterations than the budget)
+    // iterations than the budget). The budgets are measured to do both with GCC
+    // and clang builds: with 3, ceres-drag failed 1 fit of 81 with GCC and none
+    // with clang, with 2 it fails 8 (7); ceres-drag-magnus fails 30 (33) with 3
+    // and ends 23 cm off the track with 2.
     EstimatorConfig config;
-    config.window_fit.max_iterations = 3;
+    config.window_fit.max_iterations = std::string(name) == "ceres-drag" ? 2 : 3;
     const auto estimator = make_estimator(name, config);
     std::vector<Measurement> track =
         testing::make_synthetic_track(brisk_throw(21, 0.4)).measurements;
@@ -385,8 +388,9 @@ TEST(CeresDrag, ANonConvergedFitMidTrackFallsBackToThePreviousEstimate) {
       }
     }
     // AND both happened: the budget is tight enough to fail, loose enough to track
-    std::cout << "[ measured ] " << name << " budget 3: " << failures << " not converged, "
-              << accepted_count << " accepted of " << track.size() << "\n";
+    std::cout << "[ measured ] " << name << " budget " << config.window_fit.max_iterations << ": "
+              << failures << " not converged, " << accepted_count << " accepted of " << track.size()
+              << "\n";
     EXPECT_GT(failures, 0);
     EXPECT_GT(accepted_count, 10);
     ASSERT_TRUE(estimator->estimate().has_value());

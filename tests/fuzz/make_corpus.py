@@ -8,7 +8,9 @@ corpus/<target>/ gets the committed seeds (tests/fuzz/seeds/<target>) plus:
                          encoded as the target's byte stream, once per estimator
   fuzz_pcd_detect        small ball clouds in PCD binary and binary_compressed
 Existing corpus files (what earlier runs found) are kept. Shared files are
-read at run time and never committed.
+read at run time and never committed. The committed seeds of
+fuzz_estimator_stream are synthetic throws (--write-stream-seeds), so the
+target's ctest has seeds in a clone without ../shared.
 """
 import argparse
 import math
@@ -53,6 +55,29 @@ def estimator_stream(index, rows):
         out += bytes([16])  # sigma 1 mm
         t_prev = t
     return bytes(out)
+
+
+def synthetic_stream(index, frames, variant):
+    """A plausible throw in the target's encoding: bytes 1-6 pick p0 = 0 and v0 = (3, 1, 4) m/s,
+    then `frames` frames 5 ms apart with small noise, sigma 1 mm; variant 1 adds a reset, a
+    repeated time, a NaN position and a non-SPD R halfway."""
+    out = bytearray([index, 128, 128, 128, 128 + 30, 128 + 10, 128 + 40])
+    for i in range(frames):
+        if variant == 1 and i == frames // 2:
+            out += bytes([(4 << 4) | 1, 0, 128, 128, 128, 16])       # same time again: stale
+            out += bytes([(0 << 4) | 1, 4, 0x01]) + struct.pack("<d", float("nan")) + bytes([128, 128, 16])
+            out += bytes([(0 << 4) | 9, 4, 0, 128, 128, 128]) + struct.pack("<ddd", 1e-6, -1.0, 1e-6)
+            out += bytes([0])                                          # reset()
+        out += bytes([(0 << 4) | 1, 4, 0, 128 + (i * 7) % 9 - 4, 128 + (i * 5) % 7 - 3, 128 + (i * 3) % 5 - 2, 16])
+    return bytes(out)
+
+
+def write_synthetic_stream_seeds(dst, estimators):
+    os.makedirs(dst, exist_ok=True)
+    for index in range(estimators):
+        for variant in (0, 1):
+            with open(os.path.join(dst, "throw_%02d_%d.bin" % (index, variant)), "wb") as f:
+                f.write(synthetic_stream(index, 40, variant))
 
 
 def ball_points():
@@ -104,11 +129,20 @@ def pcd_files(dst):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seeds", required=True, help="tests/fuzz/seeds")
-    parser.add_argument("--shared", required=True, help="the shared/ folder beside the clone")
-    parser.add_argument("--out", required=True, help="corpus root in the build tree")
-    parser.add_argument("--estimators", type=int, default=9, help="estimators in the registry")
+    parser.add_argument("--seeds", help="tests/fuzz/seeds")
+    parser.add_argument("--shared", help="the shared/ folder beside the clone")
+    parser.add_argument("--out", help="corpus root in the build tree")
+    parser.add_argument("--estimators", type=int, default=9,
+                        help="estimators in the library registry (estimator_names(): 9)")
+    parser.add_argument("--write-stream-seeds", metavar="DIR",
+                        help="only write the synthetic fuzz_estimator_stream seeds to DIR "
+                             "(how tests/fuzz/seeds/fuzz_estimator_stream was made)")
     args = parser.parse_args()
+    if args.write_stream_seeds:
+        write_synthetic_stream_seeds(args.write_stream_seeds, args.estimators)
+        return
+    if not (args.seeds and args.shared and args.out):
+        parser.error("--seeds, --shared and --out are required")
 
     for target in ["fuzz_track_reader", "fuzz_detection_config", "fuzz_pcd_detect",
                    "fuzz_cli_args", "fuzz_estimator_stream"]:
