@@ -124,7 +124,12 @@ TEST_F(DetectionIo, BadFilesThrowNamingTheFile) {
            {write_text("few_sizes.pcd",
                        "VERSION .7\nFIELDS x y z rgb\nSIZE 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
                        "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3 0\n"),
-            "2 SIZE values for 4 FIELDS"}}) {
+            "2 SIZE values for 4 FIELDS"},
+           // fuzz_pcd_detect: 1-byte fields without a TYPE line; PCL read 4 bytes for each.
+           {write_text("size1_no_type.pcd",
+                       "VERSION .7\nFIELDS x y z rgba\nSIZE 1 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+                       "POINTS 2\nDATA ascii\n0 0 1 4294935060\n0 0 1 4294935060\n"),
+            "field 'y' (4 bytes at offset 1) does not fit the point's 4 bytes"}}) {
     const std::string message = error_of([&file = file] { detection::read_pcd(file); });
     EXPECT_EQ(message.rfind(file + ": ", 0), 0u) << message;
     EXPECT_NE(message.find(needle), std::string::npos) << message;

@@ -1,6 +1,7 @@
 #include "intercept/detection/pcd_io.hpp"
 
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
@@ -153,6 +154,20 @@ ColoredCloud read_pcd(const std::string& path) {
     msg << "truncated PCD data: " << blob.data.size() / std::max<std::size_t>(blob.point_step, 1)
         << " of " << expected << " points";
     fail(path, msg.str());
+  }
+  // fromPCLPointCloud2 copies each matched field with its type's size from its offset, trusting
+  // both: a field the header gave fewer bytes than its type (SIZE 1 with TYPE F) read past the
+  // point and, on the last point, past the data (found by fuzz_pcd_detect).
+  for (const pcl::PCLPointField& field : blob.fields) {
+    const std::size_t bytes = static_cast<std::size_t>(pcl::getFieldSize(field.datatype)) *
+                              std::max<std::size_t>(field.count, 1);
+    if (bytes == 0 || static_cast<std::size_t>(field.offset) + bytes > blob.point_step) {
+      std::ostringstream msg;
+      msg << "header: field '" << field.name << "' (" << bytes << " bytes at offset "
+          << field.offset << ") does not fit the point's " << blob.point_step
+          << " bytes (SIZE and TYPE disagree?)";
+      fail(path, msg.str());
+    }
   }
   pcl::PointCloud<pcl::PointXYZRGB> cloud;
   pcl::fromPCLPointCloud2(blob, cloud);
