@@ -5,6 +5,8 @@
 #   FUZZ_SECONDS=600 scripts/fuzz.sh              # each target 10 minutes
 #   FUZZ_TARGETS="fuzz_cli_args" scripts/fuzz.sh  # only some targets
 #   FUZZ_SKIP_BUILD=1 scripts/fuzz.sh             # use the tree as it is
+#   FUZZ_SEED=1 scripts/fuzz.sh                   # libFuzzer's -seed (CI): the same mutations
+#                                                 # every run; default a new seed each run
 # Builds the targets in the sanitizer tree (scripts/sanitize.sh --build-only)
 # if needed, builds the corpora (tests/fuzz/make_corpus.py: committed seeds plus
 # the recorded tracks in ../shared/data/tracks), and runs FUZZ_JOBS targets at
@@ -42,6 +44,9 @@ run_one() {
   local target="$1"
   local args=(-max_total_time="$seconds" -max_len=4096 -timeout=30 -rss_limit_mb=3072
               -print_final_stats=1 -artifact_prefix="$fuzz/artifacts/$target/")
+  if [ -n "${FUZZ_SEED:-}" ]; then
+    args+=(-seed="$FUZZ_SEED")
+  fi
   if [ -n "${dict[$target]:-}" ]; then
     args+=(-dict="$root/tests/fuzz/dict/${dict[$target]}")
   fi

@@ -73,7 +73,8 @@ std::optional<UpdateStatus> settle_admission(Admission admission, const Measurem
 /// C = D^-1/2 P D^-1/2 (D = diag P) has a Cholesky factor L with every L_ii^2
 /// (a variable's variance left unexplained by the ones before it, as a fraction
 /// of its own) above 1e-10: positive definite with a margin over rounding, in a
-/// sense that does not depend on the units or the spread of the variances.
+/// sense that does not depend on the units or the spread of the variances; and
+/// P's own Cholesky factorisation succeeds.
 template <typename Matrix>
 bool is_positive_definite(const Matrix& P) {
   if (!P.allFinite() || !(P.diagonal().array() > 0.0).all()) return false;
@@ -81,7 +82,13 @@ bool is_positive_definite(const Matrix& P) {
   const Matrix C = d.asDiagonal() * P * d.asDiagonal();
   const Eigen::LLT<Matrix> llt(C);
   constexpr double kMinPivotSqrt = 1e-5;  // sqrt(1e-10)
-  return llt.info() == Eigen::Success && llt.matrixLLT().diagonal().minCoeff() > kMinPivotSqrt;
+  if (llt.info() != Eigen::Success || !(llt.matrixLLT().diagonal().minCoeff() > kMinPivotSqrt)) {
+    return false;
+  }
+  // And P itself must factor, as its users (the predictor, NEES) will do: with variances
+  // spanning 1e-309 to 1e298 m^2 the correlation test passes but P's own pivots underflow
+  // (found by fuzz_estimator_stream).
+  return Eigen::LLT<Matrix>(P).info() == Eigen::Success;
 }
 
 /// B <- S^-1 B for a 3x3 symmetric positive-definite S = L L^T given its lower

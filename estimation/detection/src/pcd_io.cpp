@@ -112,6 +112,24 @@ void check_header_size(const std::string& path, std::uintmax_t file_bytes) {
   }
 }
 
+// PCL's readers write, and fromPCLPointCloud2 copies, each field with its type's size at its
+// offset, trusting both: a field the header gave fewer bytes than its type (SIZE 1 with no TYPE
+// line) wrote past the point in readBodyASCII and read past it in the copy (heap overflows found
+// by fuzz_pcd_detect). Checked on readHeader's fields, before PCL reads any data.
+void check_fields_fit(const std::string& path, const pcl::PCLPointCloud2& header) {
+  for (const pcl::PCLPointField& field : header.fields) {
+    const std::size_t bytes = static_cast<std::size_t>(pcl::getFieldSize(field.datatype)) *
+                              std::max<std::size_t>(field.count, 1);
+    if (bytes == 0 || static_cast<std::size_t>(field.offset) + bytes > header.point_step) {
+      std::ostringstream msg;
+      msg << "header: field '" << field.name << "' (" << bytes << " bytes at offset "
+          << field.offset << ") does not fit the point's " << header.point_step
+          << " bytes (SIZE and TYPE disagree?)";
+      fail(path, msg.str());
+    }
+  }
+}
+
 }  // namespace
 
 ColoredCloud read_pcd(const std::string& path) {
@@ -142,6 +160,7 @@ ColoredCloud read_pcd(const std::string& path) {
   }
   if (!has_field(blob, "rgb") && !has_field(blob, "rgba")) fail(path, "no 'rgb' or 'rgba' field");
   if (static_cast<std::size_t>(blob.width) * blob.height == 0) return {};
+  check_fields_fit(path, blob);
   try {
     status = reader.read(path, blob, origin, orientation, version);
   } catch (const std::exception& e) {
@@ -154,20 +173,6 @@ ColoredCloud read_pcd(const std::string& path) {
     msg << "truncated PCD data: " << blob.data.size() / std::max<std::size_t>(blob.point_step, 1)
         << " of " << expected << " points";
     fail(path, msg.str());
-  }
-  // fromPCLPointCloud2 copies each matched field with its type's size from its offset, trusting
-  // both: a field the header gave fewer bytes than its type (SIZE 1 with TYPE F) read past the
-  // point and, on the last point, past the data (found by fuzz_pcd_detect).
-  for (const pcl::PCLPointField& field : blob.fields) {
-    const std::size_t bytes = static_cast<std::size_t>(pcl::getFieldSize(field.datatype)) *
-                              std::max<std::size_t>(field.count, 1);
-    if (bytes == 0 || static_cast<std::size_t>(field.offset) + bytes > blob.point_step) {
-      std::ostringstream msg;
-      msg << "header: field '" << field.name << "' (" << bytes << " bytes at offset "
-          << field.offset << ") does not fit the point's " << blob.point_step
-          << " bytes (SIZE and TYPE disagree?)";
-      fail(path, msg.str());
-    }
   }
   pcl::PointCloud<pcl::PointXYZRGB> cloud;
   pcl::fromPCLPointCloud2(blob, cloud);
