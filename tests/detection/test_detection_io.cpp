@@ -6,6 +6,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -129,13 +130,50 @@ TEST_F(DetectionIo, BadFilesThrowNamingTheFile) {
            {write_text("size1_no_type.pcd",
                        "VERSION .7\nFIELDS x y z rgba\nSIZE 1 1 1 1\nWIDTH 2\nHEIGHT 1\n"
                        "POINTS 2\nDATA ascii\n0 0 1 4294935060\n0 0 1 4294935060\n"),
-            "field 'y' (4 bytes at offset 1) does not fit the point's 4 bytes"}}) {
+            "field 'y' (4 bytes at offset 1) does not fit the point's 4 bytes"},
+           // fuzz_pcd_detect: a second SIZE line after POINTS grew the point from 14 to 16
+           // bytes but not PCL's buffer; readBodyASCII wrote past it.
+           {write_text("layout_after_points.pcd",
+                       "VERSION .7\nFIELDS x y z rgba\nSIZE 2 4 4 4\nTYPE I F F U\n"
+                       "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n"
+                       "SIZE 4 4 4 4\n0 0 1 4294935060\n0 0 1 4294935060\n"),
+            "POINTS gave 28 bytes, but 2 points of the final layout (16 bytes each) need 32"}}) {
     const std::string message = error_of([&file = file] { detection::read_pcd(file); });
     EXPECT_EQ(message.rfind(file + ": ", 0), 0u) << message;
     EXPECT_NE(message.find(needle), std::string::npos) << message;
   }
   EXPECT_NE(error_of([&] { detection::write_pcd(path("no/such/dir/x.pcd"), cloud); }).find("x.pcd"),
             std::string::npos);
+}
+
+TEST_F(DetectionIo, FieldsRedefinedAfterWidthAreReadAtTheFinalLayout) {
+  // fuzz_pcd_detect: WIDTH fixed PCL's row step at the 20-byte point of COUNT 2; the second
+  // FIELDS line made the point 16 bytes, and rows were then read 40 bytes apart, the second
+  // past the data.
+  const std::string file =
+      write_text("fields_after_width.pcd",
+                 "VERSION .7\nFIELDS x y z rgba\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 2 1 1 1\n"
+                 "WIDTH 2\nHEIGHT 2\nFIELDS x y z rgba\nSIZE 4 4 4 4\nTYPE F F F U\n"
+                 "COUNT 1 1 1 1\nPOINTS 4\nDATA ascii\n"
+                 "1 10 100 4294901760\n2 20 200 4278255360\n3 30 300 4278190335\n"
+                 "4 40 400 4294967295\n");
+  const ColoredCloud cloud = detection::read_pcd(file);
+  ASSERT_EQ(cloud.width, 2u);
+  ASSERT_EQ(cloud.height, 2u);
+  ASSERT_EQ(cloud.points.size(), 4u);
+  const std::uint8_t red[] = {255, 0, 0, 255};
+  const std::uint8_t green[] = {0, 255, 0, 255};
+  const std::uint8_t blue[] = {0, 0, 255, 255};
+  for (std::size_t i = 0; i < 4; ++i) {
+    const ColoredPoint& p = cloud.points[i];
+    const float n = static_cast<float>(i + 1);
+    EXPECT_EQ(p.x, n) << i;
+    EXPECT_EQ(p.y, 10.0f * n) << i;
+    EXPECT_EQ(p.z, 100.0f * n) << i;
+    EXPECT_EQ(p.r, red[i]) << i;
+    EXPECT_EQ(p.g, green[i]) << i;
+    EXPECT_EQ(p.b, blue[i]) << i;
+  }
 }
 
 TEST_F(DetectionIo, PclOverloadGivesTheSameDetection) {

@@ -130,6 +130,22 @@ void check_fields_fit(const std::string& path, const pcl::PCLPointCloud2& header
   }
 }
 
+// readHeader sizes the data buffer when it reads POINTS, with the point size known then, and
+// PCL's readers fill it with the final layout. A FIELDS, SIZE or COUNT line after POINTS (PCL
+// reads on past DATA) grows the point but not the buffer: readBodyASCII wrote past it (heap
+// overflow found by fuzz_pcd_detect). Refuse a buffer that does not match the final layout.
+void check_buffer_matches_layout(const std::string& path, const pcl::PCLPointCloud2& header) {
+  const std::size_t points = static_cast<std::size_t>(header.width) * header.height;
+  const std::size_t needed = points * header.point_step;
+  if (header.data.size() != needed) {
+    std::ostringstream msg;
+    msg << "header: POINTS gave " << header.data.size() << " bytes, but " << points
+        << " points of the final layout (" << header.point_step << " bytes each) need " << needed
+        << " (a FIELDS, SIZE or COUNT line after POINTS?)";
+    fail(path, msg.str());
+  }
+}
+
 }  // namespace
 
 ColoredCloud read_pcd(const std::string& path) {
@@ -161,6 +177,7 @@ ColoredCloud read_pcd(const std::string& path) {
   if (!has_field(blob, "rgb") && !has_field(blob, "rgba")) fail(path, "no 'rgb' or 'rgba' field");
   if (static_cast<std::size_t>(blob.width) * blob.height == 0) return {};
   check_fields_fit(path, blob);
+  check_buffer_matches_layout(path, blob);
   try {
     status = reader.read(path, blob, origin, orientation, version);
   } catch (const std::exception& e) {
@@ -174,6 +191,11 @@ ColoredCloud read_pcd(const std::string& path) {
         << " of " << expected << " points";
     fail(path, msg.str());
   }
+  // PCD data is packed; PCL's readers fill it at point_step, but readHeader sets row_step at
+  // the WIDTH line, from the point size known then. fromPCLPointCloud2 walks rows by row_step,
+  // so a stale one (a COUNT line before WIDTH, then FIELDS again) read past the data
+  // (heap overflow found by fuzz_pcd_detect).
+  blob.row_step = blob.point_step * blob.width;
   pcl::PointCloud<pcl::PointXYZRGB> cloud;
   pcl::fromPCLPointCloud2(blob, cloud);
   return from_pcl(cloud);
