@@ -49,6 +49,7 @@
 #include <optional>
 #include <vector>
 
+#include "covariance_guard.hpp"
 #include "estimator_factories.hpp"
 #include "trajectory_fitter.hpp"
 
@@ -500,9 +501,8 @@ class FixedLagSmoother final : public Estimator {
     M(6, 6) += k_prior_.inverse_sigma() * k_prior_.inverse_sigma();
     const Eigen::LDLT<Mat7> information(M);
     if (information.info() != Eigen::Success || !information.isPositive()) return false;
-    covariance = information.solve(Mat7::Identity());
-    covariance = 0.5 * (covariance + covariance.transpose()).eval();
-    return covariance.allFinite() && (covariance.diagonal().array() > 0.0).all();
+    covariance = detail::symmetrised<Mat7>(information.solve(Mat7::Identity()));
+    return detail::is_positive_definite(covariance);
   }
 
   // Residual blocks are removed one by one in a fixed order before their

@@ -359,7 +359,7 @@ class KalmanFilterEstimator final : public Estimator {
     // H = [I 0] explicitly: M = P - K (H P), then M - (M H^T) K^T.
     const Covariance M = P_pred - K * P_pred.template topRows<3>();
     Covariance P_new = M - M.template leftCols<3>() * K_transpose + K * (R * K_transpose);
-    P_new = 0.5 * (P_new + P_new.transpose()).eval();
+    P_new = detail::symmetrised(P_new);
     // Rounding can still cost definiteness when P spans many decades (absurd
     // streams): such an update is refused, so the covariance stays SPD.
     if (!x_new.allFinite() || !detail::is_positive_definite(P_new)) {

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <optional>
 
+#include "covariance_guard.hpp"
 #include "intercept/estimation/measurement.hpp"
 #include "intercept/prediction/integrator.hpp"
 
@@ -67,27 +68,6 @@ std::optional<UpdateStatus> settle_admission(Admission admission, const Measurem
       break;
   }
   return std::nullopt;
-}
-
-/// True when the symmetric P has a positive diagonal, its Cholesky factor
-/// P = L L^T exists, and the correlation matrix C = D^-1/2 P D^-1/2 (D = diag P)
-/// has every pivot L_C,ii^2 (a variable's variance left unexplained by the ones
-/// before it, as a fraction of its own) above 1e-10: positive definite with a
-/// margin over rounding, in a sense that does not depend on the units or the
-/// spread of the variances. C's factor is D^-1/2 L (lower triangular with a
-/// positive diagonal, so by uniqueness the one), hence L_C,ii = L_ii / sqrt(P_ii)
-/// and one factorisation serves both tests. P itself must factor, as its users
-/// (the predictor, NEES) will do it: with variances spanning 1e-309 to 1e298 m^2,
-/// C factors but P's pivots underflow (found by fuzz_estimator_stream).
-template <typename Matrix>
-bool is_positive_definite(const Matrix& P) {
-  if (!P.allFinite() || !(P.diagonal().array() > 0.0).all()) return false;
-  const Eigen::LLT<Matrix> llt(P);
-  if (llt.info() != Eigen::Success) return false;
-  constexpr double kMinPivotSqrt = 1e-5;  // sqrt(1e-10)
-  const auto correlation_pivots =
-      (llt.matrixLLT().diagonal().array() / P.diagonal().array().sqrt()).eval();
-  return (correlation_pivots > kMinPivotSqrt).all();
 }
 
 /// B <- S^-1 B for a 3x3 symmetric positive-definite S = L L^T given its lower

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "covariance_guard.hpp"
 #include "intercept/prediction/error.hpp"
 #include "trajectory_fitter.hpp"
 
@@ -522,8 +523,8 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
     P.middleRows(7, 3) *= spin_scale;
     P.middleCols(7, 3) *= spin_scale;
   }
-  P = 0.5 * (P + P.transpose()).eval();
-  if (!P.allFinite() || (P.diagonal().array() <= 0.0).any()) return;
+  P = symmetrised(P);
+  if (!is_positive_definite(P)) return;
   solution.covariance = P;
 }
 

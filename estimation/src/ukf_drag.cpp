@@ -124,7 +124,7 @@ class UkfDragEstimator final : public Estimator {
     estimate.v_world = x_.tail<3>();
     const Factor P = S_ * S_.transpose();
     // Halves first: P + P^T overflows when an absurd stream has grown P near 1e308 (fuzz finding).
-    estimate.covariance = 0.5 * P + 0.5 * P.transpose();
+    estimate.covariance = detail::symmetrised(P);
     return estimate;
   }
 

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -202,6 +203,53 @@ TEST_P(EstimatorContract, TenMetreOutlierIsRejected) {
   Measurement bad = track_[kPrefix];
   bad.p_world += Eigen::Vector3d(6.0, -8.0, 0.0);  // 10 m off
   expect_rejected_without_trace(bad, UpdateStatus::kOutlier);
+}
+
+TEST_P(EstimatorContract, AnIllScaledCovarianceIsRefusedOrGivesAPositiveDefiniteEstimate) {
+  // fuzz_estimator_stream: R = diag(4.9e-10, 1.8e299, 3.4e-229) m^2 is finite, symmetric and
+  // positive definite, but its variances span 528 decades. The smoother accepted it as the
+  // second sample of a track (the first 0.07 mm sharp) with a covariance that did not factor.
+  const Eigen::Matrix3d ill_scaled =
+      Eigen::Vector3d(4.947651196110447e-10, 1.7788717111262829e+299, 3.403735117849711e-229)
+          .asDiagonal();
+  const auto truth = [](double t) {
+    return Eigen::Vector3d(3.0 * t, 1.0 * t, 4.0 * t - 0.5 * 9.81 * t * t);
+  };
+  Measurement sharp;
+  sharp.t_s = 0.005;
+  sharp.p_world = truth(0.005) + Eigen::Vector3d(-8e-4, -6e-4, -4e-4);
+  const double sigma = 1e-3 * std::exp2(0.25 - 4.0);
+  sharp.R = Eigen::Matrix3d::Identity() * sigma * sigma;
+  Measurement fuzzed;
+  fuzzed.t_s = 0.01;
+  fuzzed.p_world = truth(0.01) + Eigen::Vector3d(-0.0216, -0.0256, 6e-4);
+  fuzzed.R = ill_scaled;
+  Measurement late = track_[kPrefix];
+  late.R = ill_scaled;
+  const std::vector<Measurement> fuzzed_prefix = {sharp};
+  const std::vector<Measurement> good_prefix(track_.begin(), track_.begin() + kPrefix);
+  for (const auto& [prefix, bad] :
+       {std::pair{fuzzed_prefix, fuzzed}, std::pair{good_prefix, late}}) {
+    const std::string where = "after " + std::to_string(prefix.size()) + " samples";
+    const auto subject = make_estimator(GetParam());
+    const auto twin = make_estimator(GetParam());
+    for (const Measurement& m : prefix) {
+      ASSERT_EQ(subject->update(m).status, twin->update(m).status) << where;
+    }
+    const UpdateStatus status = subject->update(bad).status;
+    if (!accepted(status)) {
+      EXPECT_TRUE(identical(subject->estimate(), twin->estimate())) << where;
+      continue;
+    }
+    const auto estimate = subject->estimate();
+    if (!estimate || estimate->covariance.size() == 0) continue;  // none yet, or paper-queue
+    const Eigen::MatrixXd& P = estimate->covariance;
+    ASSERT_TRUE(P.allFinite()) << where << " (" << to_string(status) << ")";
+    EXPECT_EQ(P, P.transpose()) << where;
+    EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(P).info(), Eigen::Success)
+        << where << " (" << to_string(status) << "):\n"
+        << P;
+  }
 }
 
 TEST_P(EstimatorContract, GapResetsAndForgetsTheOldTrack) {
