@@ -21,6 +21,9 @@
 //   - on 1 and 2 stderr holds exactly one line starting "error:", the last
 //     (earlier lines may only be "note:" lines); on 0 no "error:" line;
 //   - exit 0 with --json (and no help or version flag) prints one valid JSON document.
+//     A help or version flag counts after "--" too: CLI11 2.1 hands a subcommand
+//     without positionals what follows "--", and the parent's -h, --help and
+//     --version act on it (`intercept predict --json -- -h` prints help).
 
 #include <sys/stat.h>
 
@@ -253,11 +256,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const auto& a : args) {
     const auto it = f.placeholders.find(a);
     storage.push_back(it == f.placeholders.end() ? a : it->second);
-    separator = separator || a == "--";
-    if (separator) continue;
-    json = json || a == "--json";
-    // CLI11 also takes "-hX..." (a cluster of short flags) as help.
+    // CLI11 also takes "-hX..." (a cluster of short flags) as help, even after "--".
     help = help || (a.rfind("-h", 0) == 0) || a.rfind("--help", 0) == 0 || a == "--version";
+    separator = separator || a == "--";
+    json = json || (!separator && a == "--json");
   }
   std::vector<const char*> argv;
   for (const auto& s : storage) argv.push_back(s.c_str());
