@@ -32,7 +32,8 @@
 // rejections in a row the next measurement is let through (no lock-out).
 // A solve that does not converge within max_iterations (Ceres NO_CONVERGENCE:
 // the fixed iteration budget is the real-time contract), fails (FAILURE), or
-// gives a non-finite result or a singular information matrix is rolled back:
+// gives a non-finite result, a singular information matrix or a covariance that
+// fails the filters' definiteness guard (covariance_guard.hpp) is rolled back:
 // kNumericalFailure, the measurement dropped, the estimate exactly the previous
 // one (never the unconverged iterate). Converged means Ceres' CONVERGENCE or
 // the QuadraticModelExact stop below (USER_SUCCESS).

@@ -71,7 +71,9 @@ struct TrajectoryFitResult {
   Eigen::Vector3d spin_world = Eigen::Vector3d::Zero();
   /// True when the spin was a free unknown (fit_spin); spin_world is then the estimate.
   bool spin_fitted = false;
-  /// [p, v, k] (7x7) or [p, v, k, w] (10x10); empty if not computed or rank-deficient.
+  /// [p, v, k] (7x7) or [p, v, k, w] (10x10); empty if not computed, rank-deficient, or not
+  /// positive definite with a margin (every variable keeps > 1e-10 of its variance unexplained
+  /// by the others).
   Eigen::MatrixXd covariance;
   double rms_m = 0.0;                        ///< RMS of the 3-D residual norms
   double max_residual_m = 0.0;               ///< largest 3-D residual norm
