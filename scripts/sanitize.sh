@@ -5,7 +5,7 @@
 # there (unit, integration, CLI, consumer, and the fuzz targets' short seed
 # runs; not the notebooks, which the normal suite executes, nor the benchmark).
 # The same tree carries libFuzzer's coverage instrumentation and the fuzz
-# executables, which scripts/fuzz.sh runs. About 8.5 min to build and 6.5 min
+# executables, which scripts/fuzz.sh runs. About 10 min to build and 8 min
 # to test on the 2-core machine.
 #   scripts/sanitize.sh                 # deps, configure, build, ctest
 #   scripts/sanitize.sh --build-only    # deps, configure, build (used by fuzz.sh)

@@ -24,6 +24,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -46,7 +47,7 @@ class PaperQueueEstimator final : public Estimator {
     if (const auto settled = detail::settle_admission(
             clock_.admit(measurement, gap_reset_s_), measurement, [this](const Measurement& first) {
               clear_queue();
-              push(first);  // one sample: no regression yet, nothing to overflow
+              push(first);  // one sample: no regression yet
               clock_.accept(first.t_s);
             })) {
       result.status = *settled;
@@ -54,21 +55,13 @@ class PaperQueueEstimator final : public Estimator {
     }
     // Finite input can still overflow the regression (|p| ~ 1e306 m, or times
     // 1e-300 s apart): such an update is refused and the queue kept as it was.
-    const Slot overwritten{times_[static_cast<std::size_t>(head_)],
-                           positions_[static_cast<std::size_t>(head_)]};
-    const int head_before = head_;
-    const int count_before = count_;
-    const Eigen::Vector3d velocity_before = velocity_;
-    push(measurement);
-    if (!velocity_.allFinite()) {
-      head_ = head_before;
-      count_ = count_before;
-      velocity_ = velocity_before;
-      times_[static_cast<std::size_t>(head_)] = overwritten.t_s;
-      positions_[static_cast<std::size_t>(head_)] = overwritten.p_world;
+    const Eigen::Vector3d velocity = least_squares_slope_with(measurement);
+    if (!velocity.allFinite()) {
       result.status = UpdateStatus::kNumericalFailure;
       return result;
     }
+    push(measurement);
+    velocity_ = velocity;
     clock_.accept(measurement.t_s);
     result.status = UpdateStatus::kAccepted;
     return result;
@@ -101,39 +94,39 @@ class PaperQueueEstimator final : public Estimator {
     velocity_.setZero();
   }
 
-  struct Slot {
-    double t_s;
-    Eigen::Vector3d p_world;
-  };
-
-  // Appends to the ring (dropping the oldest when full) and refits Eq. 1.
+  // Appends to the ring (dropping the oldest when full).
   void push(const Measurement& measurement) {
     times_[static_cast<std::size_t>(head_)] = measurement.t_s;
     positions_[static_cast<std::size_t>(head_)] = measurement.p_world;
     head_ = (head_ + 1) % capacity_;
     if (count_ < capacity_) ++count_;
-    if (count_ >= 2) velocity_ = least_squares_slope();
   }
 
-  // Paper Eq. 1 per axis, centred; times relative to the newest sample.
-  Eigen::Vector3d least_squares_slope() const {
-    const double t_ref = times_[newest_index()];
+  // Paper Eq. 1 per axis, centred, over the queue as push(next) would leave it
+  // (next in slot head_, over the oldest when full; nothing is written); times
+  // relative to next. Needs a held sample (count_ >= 1).
+  Eigen::Vector3d least_squares_slope_with(const Measurement& next) const {
+    const int count = std::min(count_ + 1, capacity_);
+    const auto tau = [&](int i) {
+      return i == head_ ? 0.0 : times_[static_cast<std::size_t>(i)] - next.t_s;
+    };
+    const auto p = [&](int i) -> const Eigen::Vector3d& {
+      return i == head_ ? next.p_world : positions_[static_cast<std::size_t>(i)];
+    };
     double tau_mean = 0.0;
     Eigen::Vector3d p_mean = Eigen::Vector3d::Zero();
-    for (int i = 0; i < count_; ++i) {
-      const auto j = static_cast<std::size_t>(i);
-      tau_mean += times_[j] - t_ref;
-      p_mean += positions_[j];
+    for (int i = 0; i < count; ++i) {
+      tau_mean += tau(i);
+      p_mean += p(i);
     }
-    tau_mean /= count_;
-    p_mean /= count_;
+    tau_mean /= count;
+    p_mean /= count;
     double s_tt = 0.0;
     Eigen::Vector3d s_tp = Eigen::Vector3d::Zero();
-    for (int i = 0; i < count_; ++i) {
-      const auto j = static_cast<std::size_t>(i);
-      const double dtau = times_[j] - t_ref - tau_mean;
+    for (int i = 0; i < count; ++i) {
+      const double dtau = tau(i) - tau_mean;
       s_tt += dtau * dtau;
-      s_tp += dtau * (positions_[j] - p_mean);
+      s_tp += dtau * (p(i) - p_mean);
     }
     return s_tp / s_tt;  // s_tt > 0: times are strictly increasing
   }

@@ -123,7 +123,6 @@ class UkfDragEstimator final : public Estimator {
     estimate.p_world = x_.head<3>();
     estimate.v_world = x_.tail<3>();
     const Factor P = S_ * S_.transpose();
-    // Halves first: P + P^T overflows when an absurd stream has grown P near 1e308 (fuzz finding).
     estimate.covariance = detail::symmetrised(P);
     return estimate;
   }
