@@ -263,5 +263,47 @@ TEST(Smoother, NumericalFailureKeepsThePreviousEstimate) {
   EXPECT_GT(smoother->estimate()->t_s, before->t_s);
 }
 
+TEST(Smoother, ASolveThatRunsOutOfItsIterationBudgetIsRolledBack) {
+  // GIVEN two smoothers on the same 15 frames, one with the default budget of
+  // 10 Levenberg-Marquardt iterations and one with a single iteration
+  EstimatorConfig config;
+  EstimatorConfig one_iteration = config;
+  one_iteration.smoother.max_iterations = 1;
+  const testing::SyntheticTrack track =
+      testing::make_synthetic_track(own_model_track(config, 0.12, 13));
+  const std::span<const Measurement> all(track.measurements);
+  const auto roomy = make_estimator("smoother", config);
+  const auto tight = make_estimator("smoother", one_iteration);
+  run(*roomy, all.first(15));
+  run(*tight, all.first(15));
+  const std::optional<Estimate> before = tight->estimate();
+  ASSERT_TRUE(before.has_value());
+  // WHEN frames 1 m off the track arrive until the lock-out guard lets one
+  // through (the drag factors make that solve strongly nonlinear)
+  UpdateStatus roomy_status = UpdateStatus::kOutlier;
+  UpdateStatus tight_status = UpdateStatus::kOutlier;
+  std::size_t i = 15;
+  for (; i < 25 && tight_status == UpdateStatus::kOutlier; ++i) {
+    Measurement jumped = all[i];
+    jumped.p_world += Eigen::Vector3d(1.0, 0.0, 0.0);
+    roomy_status = roomy->update(jumped).status;
+    tight_status = tight->update(jumped).status;
+  }
+  // THEN with ten iterations the let-through solve converges and is taken
+  EXPECT_EQ(roomy_status, UpdateStatus::kAccepted);
+  // AND with one it stops unconverged (Ceres NO_CONVERGENCE) and is rolled
+  // back: kNumericalFailure, the estimate exactly the previous one
+  EXPECT_EQ(tight_status, UpdateStatus::kNumericalFailure);
+  const std::optional<Estimate> after = tight->estimate();
+  ASSERT_TRUE(after.has_value());
+  EXPECT_EQ(after->t_s, before->t_s);
+  EXPECT_EQ(after->p_world, before->p_world);
+  EXPECT_EQ(after->v_world, before->v_world);
+  EXPECT_EQ(after->covariance, before->covariance);
+  EXPECT_EQ(after->drag_k, before->drag_k);
+  // AND the next good frame is taken within the single iteration
+  EXPECT_EQ(tight->update(all[i]).status, UpdateStatus::kAccepted);
+}
+
 }  // namespace
 }  // namespace intercept::estimation
