@@ -1,4 +1,5 @@
 find_package(Ceres REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 intercept_add_module(estimation SOURCES
   src/measurement.cpp
@@ -12,10 +13,11 @@ intercept_add_module(estimation SOURCES
   src/fixed_lag_smoother.cpp
   src/track_io.cpp
   src/segmentation.cpp
-  src/evaluation.cpp)
+  src/evaluation.cpp
+  src/flight_prior.cpp)
 target_link_libraries(intercept_estimation
   PUBLIC intercept::prediction
-  PRIVATE Ceres::ceres)
+  PRIVATE Ceres::ceres $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_include_directories(intercept_estimation PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
 # The detection target (the only one that sees PCL).

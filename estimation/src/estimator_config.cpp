@@ -76,6 +76,7 @@ void EstimatorConfig::validate() const {
   kalman.validate();
   window_fit.validate();
   smoother.validate();
+  if (prior) prior->validate();
 }
 
 }  // namespace intercept::estimation

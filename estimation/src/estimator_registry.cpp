@@ -1,5 +1,6 @@
 #include "intercept/estimation/estimator_registry.hpp"
 
+#include <algorithm>
 #include <utility>
 
 #include "estimator_factories.hpp"
@@ -44,6 +45,15 @@ std::vector<std::string> estimator_names() {
   std::vector<std::string> names;
   for (const auto& entry : registry()) names.push_back(entry.first);
   return names;
+}
+
+bool uses_flight_prior(const std::string& name) {
+  const std::vector<std::string> names = estimator_names();
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
+    make_estimator(name, EstimatorConfig{});  // throws the "unknown estimator" error
+  }
+  return name != "paper-queue" && name != "ekf-ballistic" && name != "ekf-drag" &&
+         name != "ukf-drag";
 }
 
 }  // namespace intercept::estimation

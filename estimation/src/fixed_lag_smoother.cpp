@@ -278,6 +278,7 @@ class FixedLagSmoother final : public Estimator {
     }
     if (count_ == 0) {
       Node& first = push_node(m);
+      track_start_s_ = m.t_s;
       for (int i = 0; i < 3; ++i) {
         first.x[i] = m.p_world[i];
         first.x[3 + i] = 0.0;
@@ -368,6 +369,7 @@ class FixedLagSmoother final : public Estimator {
     estimate.v_world = Eigen::Vector3d(n.x[3], n.x[4], n.x[5]);
     estimate.covariance = covariance_;
     estimate.drag_k = k_;
+    estimate.track_start_s = track_start_s_;
     return estimate;
   }
 
@@ -574,6 +576,7 @@ class FixedLagSmoother final : public Estimator {
   bool has_prior_ = false;
   bool has_estimate_ = false;
   Mat7 covariance_ = Mat7::Zero();
+  double track_start_s_ = 0.0;  // the first measurement since the last reset
   int consecutive_outliers_ = 0;
 };
 

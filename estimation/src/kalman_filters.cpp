@@ -271,6 +271,7 @@ class KalmanFilterEstimator final : public Estimator {
     estimate.p_world = x_.template head<3>();
     estimate.v_world = x_.template segment<3>(3);
     estimate.covariance = P_;
+    estimate.track_start_s = first_.t_s;
     process_.fill_estimate(x_, estimate);
     return estimate;
   }

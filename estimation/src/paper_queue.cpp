@@ -73,6 +73,8 @@ class PaperQueueEstimator final : public Estimator {
     estimate.t_s = times_[newest_index()];
     estimate.p_world = positions_[newest_index()];
     estimate.v_world = velocity_;
+    // The oldest queued sample: slot head_ once the ring is full, else slot 0.
+    estimate.track_start_s = times_[count_ == capacity_ ? static_cast<std::size_t>(head_) : 0];
     return estimate;
   }
 

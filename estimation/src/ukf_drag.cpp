@@ -124,6 +124,7 @@ class UkfDragEstimator final : public Estimator {
     estimate.v_world = x_.tail<3>();
     const Factor P = S_ * S_.transpose();
     estimate.covariance = detail::symmetrised(P);
+    estimate.track_start_s = first_.t_s;
     return estimate;
   }
 

@@ -109,6 +109,7 @@ class WindowFitEstimator final : public Estimator {
       return result;
     }
     solution_ = candidate_;
+    solution_start_s_ = window.front().t_s;
     accept(m.t_s);
     compact();
     result.status = restarted ? UpdateStatus::kReset : UpdateStatus::kAccepted;
@@ -125,6 +126,7 @@ class WindowFitEstimator final : public Estimator {
     estimate.covariance = solution_->covariance;
     estimate.drag_k = s.k;
     if (fit_spin_) estimate.spin_world = s.spin_world;
+    estimate.track_start_s = solution_start_s_;
     return estimate;
   }
 
@@ -183,6 +185,7 @@ class WindowFitEstimator final : public Estimator {
   detail::FitSolution candidate_;
   bool has_last_ = false;
   double last_t_ = 0.0;
+  double solution_start_s_ = 0.0;  // the first measurement of the solution's window
   int consecutive_outliers_ = 0;
 };
 

@@ -5,6 +5,9 @@
 //
 // Units: SI. Noise densities are continuous-time power spectral densities.
 
+#include <optional>
+
+#include "intercept/estimation/flight_prior.hpp"
 #include "intercept/prediction/flight_model.hpp"
 
 namespace intercept::estimation {
@@ -90,6 +93,11 @@ struct EstimatorConfig {
   KalmanOptions kalman;
   WindowFitOptions window_fit;
   SmootherOptions smoother;
+  /// A prior over k and spin learned from recorded tracks (flight_prior.hpp).
+  /// When set it replaces the k and spin priors of the estimators that estimate
+  /// them (ekf-drag-k, ekf-drag-magnus, ceres-*, smoother, smoother-magnus);
+  /// the others ignore it (uses_flight_prior() says which).
+  std::optional<FlightPrior> prior;
   /// Validates every part.
   void validate() const;
 };

@@ -37,6 +37,11 @@ struct Estimate {
   Eigen::MatrixXd covariance;
   std::optional<double> drag_k;               ///< [1/m], when estimated
   std::optional<Eigen::Vector3d> spin_world;  ///< [rad/s], when estimated
+  /// Time of the first measurement of the flight this estimate describes [s]:
+  /// the start of the track (the first sample after a reset, a gap restart or
+  /// a detected impact or release), or for estimators with a finite memory
+  /// (paper-queue's queue) the oldest measurement the estimate depends on.
+  double track_start_s = std::numeric_limits<double>::quiet_NaN();
 
   /// The predictor's input. The covariance keeps its layout; spin is set when estimated.
   prediction::BallState to_ball_state() const;
