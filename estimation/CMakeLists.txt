@@ -14,6 +14,7 @@ intercept_add_module(estimation SOURCES
   src/track_io.cpp
   src/segmentation.cpp
   src/evaluation.cpp
+  src/online_evaluation.cpp
   src/flight_prior.cpp)
 target_link_libraries(intercept_estimation
   PUBLIC intercept::prediction

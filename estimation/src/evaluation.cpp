@@ -1,5 +1,7 @@
 #include "intercept/estimation/evaluation.hpp"
 
+#include <Eigen/Cholesky>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,6 +35,36 @@ void EvaluationOptions::validate() const {
   require(positive(default_sigma_m), "default_sigma_m", "finite and > 0", default_sigma_m);
   require(min_observed_samples >= 1, "min_observed_samples", ">= 1", min_observed_samples);
   predictor.validate();
+}
+
+double normalised_prediction_error(const prediction::PredictedPath& path, double t_reference_s,
+                                   const Eigen::Vector3d& p_reference_world,
+                                   const Eigen::Matrix3d& R_reference) {
+  const std::vector<prediction::PathPoint>& points = path.points;
+  if (path.covariance.size() != points.size() || points.empty()) return kNaN;
+  if (!(t_reference_s >= points.front().t_s - 1e-9 && t_reference_s <= points.back().t_s + 1e-9)) {
+    return kNaN;
+  }
+  // The path point at or after t_ref, and the fraction from the one before.
+  const auto after =
+      std::lower_bound(points.begin(), points.end(), t_reference_s,
+                       [](const prediction::PathPoint& p, double t) { return p.t_s < t; });
+  const std::size_t j =
+      after == points.end() ? points.size() - 1 : static_cast<std::size_t>(after - points.begin());
+  Eigen::Matrix3d P_pos = path.covariance[j].topLeftCorner<3, 3>();
+  if (j > 0 && points[j].t_s > points[j - 1].t_s) {
+    const double w =
+        std::clamp((points[j].t_s - t_reference_s) / (points[j].t_s - points[j - 1].t_s), 0.0, 1.0);
+    P_pos = (1.0 - w) * P_pos + w * path.covariance[j - 1].topLeftCorner<3, 3>();
+  }
+  const Eigen::Vector3d d = path.at(t_reference_s).p_world - p_reference_world;
+  // The covariance of d. Model-error process noise, when the predictor gains
+  // it, is added here.
+  const Eigen::Matrix3d S = P_pos + R_reference;
+  const Eigen::LLT<Eigen::Matrix3d> llt(S);
+  if (llt.info() != Eigen::Success) return kNaN;
+  const double e = d.dot(llt.solve(d)) / 3.0;
+  return std::isfinite(e) ? e : kNaN;
 }
 
 double median_of(std::vector<double> values) { return percentile_of(std::move(values), 0.5); }
@@ -92,6 +124,7 @@ std::vector<EvaluationCase> make_evaluation_cases(const Track& track,
     }
     c.t_reference_s = nearest->t_s;
     c.p_reference_world = nearest->p_world;
+    c.R_reference = nearest->R;
     cases.push_back(std::move(c));
   }
   if (skips) {
@@ -119,6 +152,7 @@ EvaluationResult evaluate_estimator(Estimator& estimator,
   EvaluationResult result;
   result.estimator = estimator.name();
   result.errors_m.reserve(cases.size());
+  result.nees.reserve(cases.size());
   std::chrono::steady_clock::duration update_time{0};
   prediction::PredictedPath path;
   for (const EvaluationCase& c : cases) {
@@ -132,6 +166,7 @@ EvaluationResult evaluate_estimator(Estimator& estimator,
     }
     const std::optional<Estimate> estimate = estimator.estimate();
     double error = kNaN;
+    double nees = kNaN;
     if (estimate) {
       const double t_end = std::max(c.t_target_s, c.t_reference_s);
       prediction::PredictorOptions predictor_options = options.predictor;
@@ -140,13 +175,22 @@ EvaluationResult evaluate_estimator(Estimator& estimator,
           std::max(predictor_options.max_horizon_s, t_end - estimate->t_s + 1.0);
       const prediction::Predictor predictor(model, predictor_options);
       prediction::BallState state = estimate->to_ball_state();
-      state.covariance.resize(0, 0);  // the mean is all the protocol needs
-      if (predictor.predict(state, path) == prediction::PredictStatus::kOk) {
+      // The covariance is predicted too when there is one (the consistency
+      // metric); a covariance the predictor refuses leaves the mean alone.
+      prediction::PredictStatus status = predictor.predict(state, path);
+      if (status == prediction::PredictStatus::kBadCovariance) {
+        state.covariance.resize(0, 0);
+        status = predictor.predict(state, path);
+      }
+      if (status == prediction::PredictStatus::kOk) {
         const prediction::PathPoint at = path.at(c.t_reference_s);
         error = (at.p_world - c.p_reference_world).norm();
         if (!std::isfinite(error)) error = kNaN;
+        nees =
+            normalised_prediction_error(path, c.t_reference_s, c.p_reference_world, c.R_reference);
       }
     }
+    result.nees.push_back(std::isfinite(error) ? nees : kNaN);
     if (std::isfinite(error)) {
       ++result.segments;
     } else {
@@ -156,6 +200,7 @@ EvaluationResult evaluate_estimator(Estimator& estimator,
   }
   result.median_error_m = median_of(result.errors_m);
   result.p90_error_m = percentile_of(result.errors_m, 0.9);
+  result.median_nees = median_of(result.nees);
   result.mean_update_us = result.updates == 0
                               ? kNaN
                               : std::chrono::duration<double, std::micro>(update_time).count() /

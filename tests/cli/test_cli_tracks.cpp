@@ -231,9 +231,9 @@ TEST_F(CliTracks, EvaluateJsonHasTheArchitectureKeys) {
   EXPECT_DOUBLE_EQ(doc["horizon_s"].get<double>(), 0.15);
   ASSERT_EQ(doc["results"].size(), names.size() > 1 ? 2u : 1u);
   for (const nlohmann::json& result : doc["results"]) {
-    EXPECT_EQ(result.size(), 5u) << result.dump();
-    for (const char* key :
-         {"estimator", "segments", "median_error_m", "p90_error_m", "mean_update_us"}) {
+    EXPECT_EQ(result.size(), 6u) << result.dump();
+    for (const char* key : {"estimator", "segments", "median_error_m", "p90_error_m", "median_nees",
+                            "mean_update_us"}) {
       EXPECT_TRUE(result.contains(key)) << key;
     }
     // THEN both segments are used and the errors are finite and small
@@ -249,6 +249,64 @@ TEST_F(CliTracks, EvaluateJsonHasTheArchitectureKeys) {
   ASSERT_EQ(text.exit_code, 0) << text.err;
   EXPECT_NE(text.out.find("median_error_m"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find(names.front()), std::string::npos) << text.out;
+}
+
+TEST_F(CliTracks, EvaluateOnlineStreamsWholeTracksAndReportsCoverage) {
+  const std::vector<std::string> names = intercept::estimation::estimator_names();
+  ASSERT_FALSE(names.empty());
+  std::string list = names.front();
+  if (names.size() > 1) list += "," + names.back();
+  // GIVEN the synthetic flight twice, evaluated online without --observe
+  const CliRun r = run("evaluate \"" + flight().string() + "\" \"" + flight().string() +
+                       "\" --online --estimator " + list + " --horizon 0.15 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json doc = nlohmann::json::parse(r.out);
+  // THEN the document says online and the observe time used (the default 0.05 s)
+  EXPECT_EQ(doc["online"], true);
+  EXPECT_DOUBLE_EQ(doc["observe_s"].get<double>(), 0.05);
+  EXPECT_DOUBLE_EQ(doc["horizon_s"].get<double>(), 0.15);
+  ASSERT_EQ(doc["results"].size(), names.size() > 1 ? 2u : 1u);
+  for (const nlohmann::json& result : doc["results"]) {
+    for (const char* key :
+         {"estimator", "scorable", "coverage", "median_error_m", "p90_error_m", "median_nees",
+          "reacquire_s", "numerical_failures", "resets", "mean_update_us"}) {
+      EXPECT_TRUE(result.contains(key)) << key << " in " << result.dump();
+    }
+    // AND updates were scored in both copies, with coverage a fraction
+    EXPECT_GT(result["scorable"].get<int>(), 0);
+    EXPECT_GE(result["coverage"].get<double>(), 0.0);
+    EXPECT_LE(result["coverage"].get<double>(), 1.0);
+  }
+  // AND --observe 0.1 scores 10 fewer updates per segment (0.05 s more at 200 Hz; the
+  // document above holds two copies of the flight)
+  const CliRun later = run("evaluate \"" + flight().string() + "\" --online --estimator " +
+                           names.front() + " --horizon 0.15 --observe 0.1 --json");
+  ASSERT_EQ(later.exit_code, 0) << later.err;
+  const nlohmann::json later_doc = nlohmann::json::parse(later.out);
+  EXPECT_DOUBLE_EQ(later_doc["observe_s"].get<double>(), 0.1);
+  EXPECT_EQ(
+      doc["results"][0]["scorable"].get<int>() / 2 - later_doc["results"][0]["scorable"].get<int>(),
+      10);
+  // AND the text form is a table with the online columns
+  const CliRun text = run("evaluate \"" + flight().string() + "\" --online --estimator " + list +
+                          " --horizon 0.15");
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  for (const char* column : {"coverage", "reacquire_s", "median_nees", "resets"}) {
+    EXPECT_NE(text.out.find(column), std::string::npos) << text.out;
+  }
+}
+
+TEST_F(CliTracks, EvaluateNeedsObserveWithoutOnline) {
+  const std::string list = intercept::estimation::estimator_names().front();
+  const CliRun r =
+      run("evaluate \"" + flight().string() + "\" --estimator " + list + " --horizon 0.15");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err.rfind("error:", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("--observe"), std::string::npos) << r.err;
+  const CliRun negative = run("evaluate \"" + flight().string() + "\" --online --estimator " +
+                              list + " --horizon 0.15 --observe -0.1");
+  EXPECT_EQ(negative.exit_code, 2);
+  EXPECT_NE(negative.err.find("--observe"), std::string::npos) << negative.err;
 }
 
 }  // namespace

@@ -10,6 +10,7 @@ intercept_add_test_suite(intercept_estimation_tests SOURCES
   test_segmentation.cpp
   test_recorded_tracks.cpp
   test_evaluation.cpp
+  test_online_evaluation.cpp
   test_bad_input.cpp
   test_filter_robustness.cpp
   LIBS intercept_test_tracks)

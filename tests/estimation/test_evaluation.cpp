@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+
 #include <cmath>
+#include <iostream>
 #include <random>
 
 #include "intercept/estimation/estimator_registry.hpp"
@@ -242,6 +245,110 @@ TEST(Evaluation, AnEstimatorWithoutAnEstimateCountsAsFailed) {
   EXPECT_EQ(r.failed, 1u);
   EXPECT_TRUE(std::isnan(r.median_error_m));
   EXPECT_TRUE(std::isnan(r.p90_error_m));
+}
+
+// The truth plus Gaussian noise of covariance P (p, v), reported with scale * P.
+class GaussianOracle : public Estimator {
+ public:
+  GaussianOracle(const prediction::PredictedPath& truth, const Eigen::Matrix<double, 6, 6>& P,
+                 double scale, unsigned seed)
+      : truth_(&truth), P_(P), scale_(scale), L_(P.llt().matrixL()), rng_(seed) {}
+  void set_truth(const prediction::PredictedPath& truth) { truth_ = &truth; }
+  UpdateResult update(const Measurement& m) override {
+    last_t_ = m.t_s;
+    return {};
+  }
+  std::optional<Estimate> estimate() const override {
+    Eigen::Matrix<double, 6, 1> noise;
+    for (int j = 0; j < 6; ++j) noise(j) = normal_(rng_);
+    noise = L_ * noise;
+    const prediction::PathPoint point = truth_->at(last_t_);
+    Estimate e;
+    e.t_s = last_t_;
+    e.p_world = point.p_world + noise.head<3>();
+    e.v_world = point.v_world + noise.tail<3>();
+    e.covariance = scale_ * P_;
+    return e;
+  }
+  void reset() override {}
+  std::string name() const override { return "gaussian"; }
+
+ private:
+  const prediction::PredictedPath* truth_;
+  Eigen::Matrix<double, 6, 6> P_;
+  double scale_;
+  Eigen::Matrix<double, 6, 6> L_;
+  mutable std::mt19937 rng_;
+  mutable std::normal_distribution<double> normal_{0.0, 1.0};
+  double last_t_ = 0.0;
+};
+
+TEST(Evaluation, TheNormalisedErrorOfACorrectGaussianEstimateAveragesOne) {
+  // GIVEN 300 flights with 2 mm noise (sigma columns) and estimates that are the truth
+  // plus Gaussian noise of covariance P (3 mm, 50 mm/s), reported with P
+  Eigen::Matrix<double, 6, 6> P = Eigen::Matrix<double, 6, 6>::Zero();
+  P.diagonal() << 9e-6, 9e-6, 9e-6, 2.5e-3, 2.5e-3, 2.5e-3;
+  P(1, 4) = P(4, 1) = 0.4 * std::sqrt(9e-6 * 2.5e-3);
+  EvaluationOptions options;
+  const prediction::PredictedPath path = truth_path({0.0, 3.0, 1.2}, {0.6, -4.5, 2.0});
+  GaussianOracle oracle(path, P, 1.0, 5);
+  GaussianOracle overconfident(path, P, 0.1, 5);
+  std::vector<double> three_e;
+  std::vector<double> bad;
+  for (unsigned seed = 0; seed < 300; ++seed) {
+    Track track = sample(path, 0.0, 180.0, 60, 0.002, seed);
+    for (TrackSample& s : track.samples) s.sigma_m = Eigen::Vector3d::Constant(0.002);
+    const FlightSegment segment = whole(track);
+    const std::vector<EvaluationCase> c =
+        make_evaluation_cases(track, std::span(&segment, 1), options);
+    ASSERT_EQ(c.size(), 1u);
+    EXPECT_EQ(c[0].R_reference, Eigen::Matrix3d::Identity() * 4e-6);
+    const EvaluationResult r = evaluate_estimator(oracle, truth_model(), c, options);
+    ASSERT_EQ(r.nees.size(), 1u);
+    three_e.push_back(3.0 * r.nees[0]);
+    bad.push_back(evaluate_estimator(overconfident, truth_model(), c, options).median_nees);
+  }
+  // THEN 3 e averages in the 99% band of the mean of 300 chi-square (3 dof) draws
+  const testing::ChiSquareBand band = testing::average_chi_square_band(3, 300, 0.01);
+  EXPECT_GE(testing::mean(three_e), band.lower);
+  EXPECT_LE(testing::mean(three_e), band.upper);
+  // AND a 10x overconfident covariance shows as e >> 1
+  EXPECT_GT(testing::median(bad), 3.0);
+  std::cout << "[ measured ] segment protocol: mean 3e " << testing::mean(three_e) << " (band "
+            << band.lower << ".." << band.upper << "), overconfident median e "
+            << testing::median(bad) << "\n";
+}
+
+TEST(Evaluation, AnEstimatorWithoutCovarianceHasNoNormalisedError) {
+  const prediction::PredictedPath path = truth_path({0.0, 3.0, 1.2}, {0.6, -4.5, 2.0});
+  const Track track = sample(path, 0.0, 180.0, 60, 0.002, 3);
+  const FlightSegment segment = whole(track);
+  EvaluationOptions options;
+  const std::vector<EvaluationCase> cases =
+      make_evaluation_cases(track, std::span(&segment, 1), options);
+  OracleEstimator oracle(path);
+  const EvaluationResult r = evaluate_estimator(oracle, truth_model(), cases, options);
+  EXPECT_EQ(r.segments, 1u);
+  EXPECT_TRUE(std::isnan(r.median_nees));
+}
+
+TEST(Evaluation, NormalisedErrorInterpolatesThePathCovariance) {
+  // GIVEN a path standing still at the origin with position covariance I at t = 0
+  // and 3 I at t = 1 (so 2 I at t = 0.5)
+  prediction::PredictedPath path;
+  path.points = {{0.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()},
+                 {1.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}};
+  Eigen::Matrix<double, 6, 6> c0 = Eigen::Matrix<double, 6, 6>::Identity();
+  path.covariance = {c0, 3.0 * c0};
+  const Eigen::Vector3d p_ref(1.0, 2.0, 2.0);  // |d|^2 = 9
+  const Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  // THEN e = 9 / (2 + 1) / 3 = 1 at t = 0.5, and 9 / (1 + 1) / 3 at t = 0
+  EXPECT_NEAR(normalised_prediction_error(path, 0.5, p_ref, R), 1.0, 1e-12);
+  EXPECT_NEAR(normalised_prediction_error(path, 0.0, p_ref, R), 1.5, 1e-12);
+  // AND outside the path, or without a covariance, it is NaN
+  EXPECT_TRUE(std::isnan(normalised_prediction_error(path, 1.5, p_ref, R)));
+  path.covariance.clear();
+  EXPECT_TRUE(std::isnan(normalised_prediction_error(path, 0.5, p_ref, R)));
 }
 
 TEST(Evaluation, PercentilesInterpolateLinearly) {

@@ -1,7 +1,9 @@
 // intercept evaluate: compare estimators on recorded tracks with the
-// observe/horizon protocol of ARCHITECTURE.md (estimation/evaluation.hpp).
+// observe/horizon protocol of ARCHITECTURE.md (estimation/evaluation.hpp),
+// or with --online on whole streamed tracks (estimation/online_evaluation.hpp).
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -13,6 +15,7 @@
 #include "cli_common.hpp"
 #include "intercept/estimation/estimator_registry.hpp"
 #include "intercept/estimation/evaluation.hpp"
+#include "intercept/estimation/online_evaluation.hpp"
 #include "intercept/estimation/segmentation.hpp"
 #include "intercept/estimation/track_io.hpp"
 #include "intercept/prediction/error.hpp"
@@ -24,7 +27,10 @@ struct EvaluateArgs : TrackInputArgs {
   std::vector<std::string> tracks;
   std::string estimators;
   double observe = 0.0;
+  /// Set when --observe is given (it is required without --online).
+  const CLI::Option* observe_option = nullptr;
   double horizon = 0.0;
+  bool online = false;
   bool json = false;
 };
 
@@ -43,19 +49,135 @@ std::vector<std::string> parse_estimators(const std::string& text) {
   return names;
 }
 
+// Unknown names fail before any work.
+void check_estimators(const std::vector<std::string>& names,
+                      const estimation::EstimatorConfig& config) {
+  for (const std::string& name : names) {
+    try {
+      (void)estimation::make_estimator(name, config);
+    } catch (const Error& e) {
+      throw Error(std::string("--estimator: ") + e.what());
+    }
+  }
+}
+
+void print_online_results(const EvaluateArgs& args,
+                          const estimation::OnlineEvaluationOptions& options,
+                          const std::vector<estimation::OnlineEvaluationResult>& totals,
+                          std::size_t sample_count, std::size_t segment_count);
+
+// --online: every whole track streamed through every estimator
+// (online_evaluation.hpp); the segmentation is only the scorer's truth. The
+// track is held whole (online evaluation needs its segments before scoring).
+int run_evaluate_online(const EvaluateArgs& args) {
+  estimation::OnlineEvaluationOptions options;
+  if (args.observe_option != nullptr && args.observe_option->count() > 0) {
+    if (!(std::isfinite(args.observe) && args.observe >= 0.0)) {
+      throw Error("--observe: must be finite and >= 0, got " + std::to_string(args.observe));
+    }
+    options.observe_s = args.observe;
+  }
+  require_positive(args.horizon, "--horizon");
+  validate_track_input(args);
+  const std::vector<std::string> names = parse_estimators(args.estimators);
+  estimation::EstimatorConfig config;
+  check_estimators(names, config);
+  options.horizon_s = args.horizon;
+  options.default_sigma_m = args.sigma;
+  options.keep_records = false;
+  estimation::SegmentationOptions segmentation;
+  segmentation.max_gap_s = args.max_gap;
+  estimation::ReadOptions read_options;
+  read_options.up = estimation::parse_up_axis(args.up);
+  read_options.skip_bad_rows = args.skip_bad_rows;
+
+  std::vector<std::unique_ptr<estimation::Estimator>> estimators;
+  for (const std::string& name : names)
+    estimators.push_back(estimation::make_estimator(name, config));
+  std::vector<std::vector<estimation::OnlineEvaluationResult>> parts(names.size());
+  std::size_t segment_count = 0;
+  std::size_t sample_count = 0;
+  for (const std::string& path : args.tracks) {
+    estimation::ReadStats stats;
+    const estimation::Track track = estimation::read_track(path, read_options, &stats);
+    if (stats.rows_skipped > 0) {
+      std::cerr << "note: " << path << ": skipped " << stats.rows_skipped
+                << " bad row(s); first: " << stats.first_skipped << "\n";
+    }
+    const std::vector<estimation::FlightSegment> segments =
+        estimation::segment_free_flights(track, segmentation);
+    segment_count += segments.size();
+    sample_count += track.size();
+    for (std::size_t e = 0; e < names.size(); ++e) {
+      parts[e].push_back(estimation::evaluate_online(*estimators[e], config.common.model, track,
+                                                     segments, options));
+    }
+  }
+  std::vector<estimation::OnlineEvaluationResult> totals;
+  for (std::size_t e = 0; e < names.size(); ++e) {
+    totals.push_back(estimation::combine_online_results(parts[e]));
+    totals.back().estimator = names[e];
+  }
+  print_online_results(args, options, totals, sample_count, segment_count);
+  return 0;
+}
+
+void print_online_results(const EvaluateArgs& args,
+                          const estimation::OnlineEvaluationOptions& options,
+                          const std::vector<estimation::OnlineEvaluationResult>& totals,
+                          std::size_t sample_count, std::size_t segment_count) {
+  nlohmann::json out;
+  out["observe_s"] = options.observe_s;
+  out["horizon_s"] = options.horizon_s;
+  out["online"] = true;
+  out["results"] = nlohmann::json::array();
+  if (!args.json) {
+    std::printf(
+        "evaluate --online: %zu track(s), %zu samples streamed, %zu free-flight segments "
+        "(scorer's truth; observe >= %g s, horizon %g s)\n",
+        args.tracks.size(), sample_count, segment_count, options.observe_s, options.horizon_s);
+    std::printf("%-18s %8s %8s %14s %11s %11s %11s %8s %6s %14s\n", "estimator", "scorable",
+                "coverage", "median_error_m", "p90_error_m", "median_nees", "reacquire_s",
+                "num_fail", "resets", "mean_update_us");
+  }
+  for (const estimation::OnlineEvaluationResult& r : totals) {
+    out["results"].push_back({{"estimator", r.estimator},
+                              {"scorable", r.scorable},
+                              {"coverage", r.coverage},
+                              {"median_error_m", r.median_error_m},
+                              {"p90_error_m", r.p90_error_m},
+                              {"median_nees", r.median_nees},
+                              {"reacquire_s", r.reacquire_s},
+                              {"segments", r.segments},
+                              {"segments_not_reacquired", r.segments_not_reacquired},
+                              {"numerical_failures", r.numerical_failures},
+                              {"resets", r.resets},
+                              {"mean_update_us", r.mean_update_us}});
+    if (!args.json) {
+      std::printf(
+          "%-18s %8zu %8.4f %14.4f %11.4f %11.3f %11.4f %8zu %6zu %14.2f%s\n", r.estimator.c_str(),
+          r.scorable, r.coverage, r.median_error_m, r.p90_error_m, r.median_nees, r.reacquire_s,
+          r.numerical_failures, r.resets, r.mean_update_us,
+          r.segments_not_reacquired > 0
+              ? ("  (" + std::to_string(r.segments_not_reacquired) + " segment(s) never covered)")
+                    .c_str()
+              : "");
+    }
+  }
+  if (args.json) std::cout << out.dump(2) << "\n";
+}
+
 int run_evaluate(const EvaluateArgs& args) {
+  if (args.online) return run_evaluate_online(args);
+  if (args.observe_option == nullptr || args.observe_option->count() == 0) {
+    throw Error("--observe: required (optional only with --online)");
+  }
   require_positive(args.observe, "--observe");
   require_positive(args.horizon, "--horizon");
   validate_track_input(args);
   const std::vector<std::string> names = parse_estimators(args.estimators);
   estimation::EstimatorConfig config;
-  for (const std::string& name : names) {
-    try {
-      (void)estimation::make_estimator(name, config);  // unknown names fail before any work
-    } catch (const Error& e) {
-      throw Error(std::string("--estimator: ") + e.what());
-    }
-  }
+  check_estimators(names, config);
 
   estimation::EvaluationOptions options;
   options.observe_s = args.observe;
@@ -104,6 +226,7 @@ int run_evaluate(const EvaluateArgs& args) {
           update_seconds[e] += 1e-6 * part.mean_update_us * static_cast<double>(part.updates);
         }
         total.errors_m.insert(total.errors_m.end(), part.errors_m.begin(), part.errors_m.end());
+        total.nees.insert(total.nees.end(), part.nees.begin(), part.nees.end());
       }
     };
     estimation::stream_free_flights(reader, segmentation, {}, evaluate_block);
@@ -117,6 +240,7 @@ int run_evaluate(const EvaluateArgs& args) {
     estimation::EvaluationResult& total = totals[e];
     total.median_error_m = estimation::median_of(total.errors_m);
     total.p90_error_m = estimation::percentile_of(total.errors_m, 0.9);
+    total.median_nees = estimation::median_of(total.nees);
     total.mean_update_us = total.updates == 0
                                ? std::numeric_limits<double>::quiet_NaN()
                                : 1e6 * update_seconds[e] / static_cast<double>(total.updates);
@@ -133,19 +257,20 @@ int run_evaluate(const EvaluateArgs& args) {
         "observed)\n",
         args.tracks.size(), segment_count, case_count, args.observe, args.horizon,
         skips.no_sample_near_target, skips.too_few_observed);
-    std::printf("%-20s %9s %15s %12s %17s\n", "estimator", "segments", "median_error_m",
-                "p90_error_m", "mean_update_us");
+    std::printf("%-20s %9s %15s %12s %12s %17s\n", "estimator", "segments", "median_error_m",
+                "p90_error_m", "median_nees", "mean_update_us");
   }
   for (const estimation::EvaluationResult& r : totals) {
     out["results"].push_back({{"estimator", r.estimator},
                               {"segments", r.segments},
                               {"median_error_m", r.median_error_m},
                               {"p90_error_m", r.p90_error_m},
+                              {"median_nees", r.median_nees},
                               {"mean_update_us", r.mean_update_us}});
     if (!args.json) {
       std::printf(
-          "%-20s %9zu %15.4f %12.4f %17.2f%s\n", r.estimator.c_str(), r.segments, r.median_error_m,
-          r.p90_error_m, r.mean_update_us,
+          "%-20s %9zu %15.4f %12.4f %12.3f %17.2f%s\n", r.estimator.c_str(), r.segments,
+          r.median_error_m, r.p90_error_m, r.median_nees, r.mean_update_us,
           r.failed > 0 ? ("  (" + std::to_string(r.failed) + " without an estimate)").c_str() : "");
     }
   }
@@ -168,10 +293,17 @@ Command add_evaluate_command(CLI::App& root) {
   app->add_option("--estimator", args->estimators,
                   "Estimator names, comma-separated (see `intercept list`), or all")
       ->required();
-  app->add_option("--observe", args->observe, "Observed time from the segment start [s]")
-      ->required();
+  args->observe_option =
+      app->add_option("--observe", args->observe,
+                      "Observed time from the segment start [s] (required without --online; with "
+                      "--online the least time from the segment start before an update is scored, "
+                      "default 0.05)");
   app->add_option("--horizon", args->horizon, "Prediction horizon after the observation [s]")
       ->required();
+  app->add_flag("--online", args->online,
+                "Stream each whole track through each estimator, one update per sample; score "
+                "every update at least --observe after its segment's start whose target lies in "
+                "the same segment");
   add_track_input_options(app, *args);
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_evaluate(*args); }};

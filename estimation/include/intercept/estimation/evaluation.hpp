@@ -18,6 +18,10 @@
 //      read at the reference sample's own time stamp (the predicted path at
 //      t_ref, |t_ref - t*| <= half a period), so the frame timing offset does
 //      not add |v| |t_ref - t*| to the error.
+//   4. when the Estimate has a covariance, it is predicted too and the
+//      normalised error of the prediction (normalised_prediction_error below)
+//      is recorded; EvaluationResult::median_nees is its median (NaN when the
+//      estimator reports no covariance, e.g. paper-queue).
 // Per estimator: the segments used, the median and the 90th percentile
 // (linear interpolation between order statistics) of the errors [m], and the
 // mean wall-clock time of one update() call [us]. A segment where the
@@ -65,6 +69,7 @@ struct EvaluationCase {
   std::vector<Measurement> observed;  ///< the samples with t - t0 <= observe
   double t_reference_s = 0.0;         ///< the measured sample nearest t_target
   Eigen::Vector3d p_reference_world = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_reference = Eigen::Matrix3d::Identity() * 4e-6;  ///< its noise [m^2]
 };
 
 /// Why segments were not turned into cases.
@@ -88,13 +93,16 @@ std::vector<EvaluationCase> make_evaluation_cases(const Track& track,
 
 struct EvaluationResult {
   std::string estimator;
-  std::size_t segments = 0;      ///< cases with an error
-  std::size_t failed = 0;        ///< cases without an estimate or with a failed prediction
-  double median_error_m = 0.0;   ///< NaN when no segment was used
-  double p90_error_m = 0.0;      ///< NaN when no segment was used
-  double mean_update_us = 0.0;   ///< NaN when update() was never called
+  std::size_t segments = 0;     ///< cases with an error
+  std::size_t failed = 0;       ///< cases without an estimate or with a failed prediction
+  double median_error_m = 0.0;  ///< NaN when no segment was used
+  double p90_error_m = 0.0;     ///< NaN when no segment was used
+  double mean_update_us = 0.0;  ///< NaN when update() was never called
+  /// Median normalised error over the cases with a covariance; NaN when none had one.
+  double median_nees = 0.0;
   std::size_t updates = 0;       ///< update() calls timed
   std::vector<double> errors_m;  ///< per case in order; NaN where failed
+  std::vector<double> nees;      ///< per case in order; NaN without a covariance
 };
 
 /// Runs the protocol with `estimator` (reset before every case), predicting
@@ -107,6 +115,22 @@ EvaluationResult evaluate_estimator(Estimator& estimator,
 EvaluationResult evaluate_estimator(const std::string& name, const EstimatorConfig& config,
                                     std::span<const EvaluationCase> cases,
                                     const EvaluationOptions& options);
+
+/// The consistency metric of a predicted position against a measured sample
+/// (both protocols use it):
+///     e = d^T (P_pos + R_ref)^-1 d / 3,   d = p_predicted(t_ref) - p_ref,
+/// with P_pos the 3x3 position block of the path's propagated covariance at
+/// t_ref (linearly interpolated between the path points around t_ref; the
+/// predictor's covariance has no process noise, so model error shows up as
+/// e >> 1) and R_ref the reference sample's measurement covariance. Solved
+/// with an LLT factorisation, no inverse. For a Gaussian prediction error
+/// with exactly that covariance, E[e] = 1 (a chi-square with 3 dof over 3;
+/// its median is 0.79). Returns NaN when the path has no covariance, when
+/// t_ref is outside the path, or when P_pos + R_ref is not positive definite.
+/// Never throws, does not allocate.
+double normalised_prediction_error(const prediction::PredictedPath& path, double t_reference_s,
+                                   const Eigen::Vector3d& p_reference_world,
+                                   const Eigen::Matrix3d& R_reference);
 
 /// Median and linearly interpolated percentile (q in [0, 1]) of finite values; NaN if none.
 double median_of(std::vector<double> values);
