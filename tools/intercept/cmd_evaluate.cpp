@@ -92,8 +92,9 @@ int run_evaluate_online(const EvaluateArgs& args) {
   read_options.skip_bad_rows = args.skip_bad_rows;
 
   std::vector<std::unique_ptr<estimation::Estimator>> estimators;
-  for (const std::string& name : names)
+  for (const std::string& name : names) {
     estimators.push_back(estimation::make_estimator(name, config));
+  }
   std::vector<std::vector<estimation::OnlineEvaluationResult>> parts(names.size());
   std::size_t segment_count = 0;
   std::size_t sample_count = 0;
@@ -177,7 +178,13 @@ int run_evaluate(const EvaluateArgs& args) {
   validate_track_input(args);
   const std::vector<std::string> names = parse_estimators(args.estimators);
   estimation::EstimatorConfig config;
-  check_estimators(names, config);
+  for (const std::string& name : names) {
+    try {
+      (void)estimation::make_estimator(name, config);  // unknown names fail before any work
+    } catch (const Error& e) {
+      throw Error(std::string("--estimator: ") + e.what());
+    }
+  }
 
   estimation::EvaluationOptions options;
   options.observe_s = args.observe;
