@@ -186,6 +186,29 @@ OnlineEvaluationResult evaluate_online(const std::string& name, const EstimatorC
   return result;
 }
 
+std::vector<std::vector<double>> common_scored_errors(
+    std::span<const OnlineEvaluationResult> results) {
+  std::vector<std::vector<double>> errors(results.size());
+  if (results.empty()) return errors;
+  const std::size_t n = results.front().records.size();
+  for (const OnlineEvaluationResult& r : results) {
+    if (r.records.size() != n || r.records.size() != r.updates) {
+      throw Error(
+          "evaluate --online: common_scored_errors needs the records of every result "
+          "on the same track (keep_records)");
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool all = std::all_of(
+        results.begin(), results.end(),
+        [i](const OnlineEvaluationResult& r) { return std::isfinite(r.records[i].error_m); });
+    if (!all) continue;
+    for (std::size_t e = 0; e < results.size(); ++e)
+      errors[e].push_back(results[e].records[i].error_m);
+  }
+  return errors;
+}
+
 OnlineEvaluationResult combine_online_results(std::span<const OnlineEvaluationResult> parts) {
   OnlineEvaluationResult total;
   for (const OnlineEvaluationResult& part : parts) {

@@ -265,11 +265,12 @@ TEST_F(CliTracks, EvaluateOnlineStreamsWholeTracksAndReportsCoverage) {
   EXPECT_EQ(doc["online"], true);
   EXPECT_DOUBLE_EQ(doc["observe_s"].get<double>(), 0.05);
   EXPECT_DOUBLE_EQ(doc["horizon_s"].get<double>(), 0.15);
+  EXPECT_TRUE(doc.contains("common_updates"));
   ASSERT_EQ(doc["results"].size(), names.size() > 1 ? 2u : 1u);
   for (const nlohmann::json& result : doc["results"]) {
-    for (const char* key :
-         {"estimator", "scorable", "coverage", "median_error_m", "p90_error_m", "median_nees",
-          "reacquire_s", "numerical_failures", "resets", "mean_update_us"}) {
+    for (const char* key : {"estimator", "scorable", "coverage", "median_error_m", "p90_error_m",
+                            "median_nees", "reacquire_s", "numerical_failures", "resets",
+                            "mean_update_us", "median_error_common_m"}) {
       EXPECT_TRUE(result.contains(key)) << key << " in " << result.dump();
     }
     // AND updates were scored in both copies, with coverage a fraction

@@ -427,6 +427,36 @@ TEST(OnlineEvaluation, CombiningPoolsCountsAndValues) {
   EXPECT_TRUE(total.records.empty());
 }
 
+TEST(OnlineEvaluation, CommonErrorsAreAtTheUpdatesEveryEstimatorScored) {
+  // GIVEN, on the same stream with sample 50 moved 3 cm, one estimator that restarts
+  // at every impact and one that never does
+  BounceStream stream;
+  stream.track.samples[50].p_world.z() += 0.03;
+  TruthEstimator restarts(stream, true);
+  TruthEstimator never(stream, false);
+  const OnlineEvaluationResult results[2] = {
+      evaluate_online(restarts, truth_model(), stream.track, stream.segments, {}),
+      evaluate_online(never, truth_model(), stream.track, stream.segments, {})};
+  // WHEN their errors are taken on the updates both scored
+  const std::vector<std::vector<double>> common = common_scored_errors(results);
+  // THEN those are the first segment's scorable updates, for both, in order
+  ASSERT_EQ(common.size(), 2u);
+  const std::size_t first = BounceStream::expected_scorable(stream.segments[0], 10, 30);
+  EXPECT_EQ(common[0].size(), first);
+  EXPECT_EQ(common[1].size(), first);
+  EXPECT_LT(common[0].size(), results[0].errors_m.size());
+  // AND the update whose reference is the moved sample (update 20, the 11th scorable) is
+  // the one 3 cm off in both
+  EXPECT_NEAR(common[0][10], 0.03, 1e-6);
+  EXPECT_NEAR(common[1][10], 0.03, 1e-6);
+  // AND results without records are refused
+  OnlineEvaluationOptions options;
+  options.keep_records = false;
+  const OnlineEvaluationResult bare[1] = {
+      evaluate_online(never, truth_model(), stream.track, stream.segments, options)};
+  EXPECT_THROW(common_scored_errors(bare), Error);
+}
+
 TEST(OnlineEvaluation, BadOptionsAndSegmentsThrow) {
   const BounceStream stream;
   TruthEstimator estimator(stream, true);

@@ -64,7 +64,8 @@ void check_estimators(const std::vector<std::string>& names,
 void print_online_results(const EvaluateArgs& args,
                           const estimation::OnlineEvaluationOptions& options,
                           const std::vector<estimation::OnlineEvaluationResult>& totals,
-                          std::size_t sample_count, std::size_t segment_count);
+                          const std::vector<std::vector<double>>& common, std::size_t sample_count,
+                          std::size_t segment_count);
 
 // --online: every whole track streamed through every estimator
 // (online_evaluation.hpp); the segmentation is only the scorer's truth. The
@@ -84,7 +85,7 @@ int run_evaluate_online(const EvaluateArgs& args) {
   check_estimators(names, config);
   options.horizon_s = args.horizon;
   options.default_sigma_m = args.sigma;
-  options.keep_records = false;
+  options.keep_records = true;  // for the comparison on common updates, dropped per track
   estimation::SegmentationOptions segmentation;
   segmentation.max_gap_s = args.max_gap;
   estimation::ReadOptions read_options;
@@ -96,6 +97,7 @@ int run_evaluate_online(const EvaluateArgs& args) {
     estimators.push_back(estimation::make_estimator(name, config));
   }
   std::vector<std::vector<estimation::OnlineEvaluationResult>> parts(names.size());
+  std::vector<std::vector<double>> common(names.size());  // errors at updates all scored
   std::size_t segment_count = 0;
   std::size_t sample_count = 0;
   for (const std::string& path : args.tracks) {
@@ -109,9 +111,17 @@ int run_evaluate_online(const EvaluateArgs& args) {
         estimation::segment_free_flights(track, segmentation);
     segment_count += segments.size();
     sample_count += track.size();
+    std::vector<estimation::OnlineEvaluationResult> track_results;
     for (std::size_t e = 0; e < names.size(); ++e) {
-      parts[e].push_back(estimation::evaluate_online(*estimators[e], config.common.model, track,
-                                                     segments, options));
+      track_results.push_back(estimation::evaluate_online(*estimators[e], config.common.model,
+                                                          track, segments, options));
+    }
+    const std::vector<std::vector<double>> track_common =
+        estimation::common_scored_errors(track_results);
+    for (std::size_t e = 0; e < names.size(); ++e) {
+      common[e].insert(common[e].end(), track_common[e].begin(), track_common[e].end());
+      track_results[e].records = {};
+      parts[e].push_back(std::move(track_results[e]));
     }
   }
   std::vector<estimation::OnlineEvaluationResult> totals;
@@ -119,29 +129,34 @@ int run_evaluate_online(const EvaluateArgs& args) {
     totals.push_back(estimation::combine_online_results(parts[e]));
     totals.back().estimator = names[e];
   }
-  print_online_results(args, options, totals, sample_count, segment_count);
+  print_online_results(args, options, totals, common, sample_count, segment_count);
   return 0;
 }
 
 void print_online_results(const EvaluateArgs& args,
                           const estimation::OnlineEvaluationOptions& options,
                           const std::vector<estimation::OnlineEvaluationResult>& totals,
-                          std::size_t sample_count, std::size_t segment_count) {
+                          const std::vector<std::vector<double>>& common, std::size_t sample_count,
+                          std::size_t segment_count) {
   nlohmann::json out;
   out["observe_s"] = options.observe_s;
   out["horizon_s"] = options.horizon_s;
   out["online"] = true;
+  // The updates every listed estimator scored: medians on identical updates.
+  out["common_updates"] = common.empty() ? 0 : common.front().size();
   out["results"] = nlohmann::json::array();
   if (!args.json) {
     std::printf(
         "evaluate --online: %zu track(s), %zu samples streamed, %zu free-flight segments "
         "(scorer's truth; observe >= %g s, horizon %g s)\n",
         args.tracks.size(), sample_count, segment_count, options.observe_s, options.horizon_s);
-    std::printf("%-18s %8s %8s %14s %11s %11s %11s %8s %6s %14s\n", "estimator", "scorable",
+    std::printf("%-18s %8s %8s %14s %11s %11s %11s %8s %6s %14s %15s\n", "estimator", "scorable",
                 "coverage", "median_error_m", "p90_error_m", "median_nees", "reacquire_s",
-                "num_fail", "resets", "mean_update_us");
+                "num_fail", "resets", "mean_update_us", "common_median_m");
   }
-  for (const estimation::OnlineEvaluationResult& r : totals) {
+  for (std::size_t e = 0; e < totals.size(); ++e) {
+    const estimation::OnlineEvaluationResult& r = totals[e];
+    const double common_median = estimation::median_of(common[e]);
     out["results"].push_back({{"estimator", r.estimator},
                               {"scorable", r.scorable},
                               {"coverage", r.coverage},
@@ -153,12 +168,14 @@ void print_online_results(const EvaluateArgs& args,
                               {"segments_not_reacquired", r.segments_not_reacquired},
                               {"numerical_failures", r.numerical_failures},
                               {"resets", r.resets},
-                              {"mean_update_us", r.mean_update_us}});
+                              {"mean_update_us", r.mean_update_us},
+                              {"median_error_common_m", common_median}});
     if (!args.json) {
       std::printf(
-          "%-18s %8zu %8.4f %14.4f %11.4f %11.3f %11.4f %8zu %6zu %14.2f%s\n", r.estimator.c_str(),
-          r.scorable, r.coverage, r.median_error_m, r.p90_error_m, r.median_nees, r.reacquire_s,
-          r.numerical_failures, r.resets, r.mean_update_us,
+          "%-18s %8zu %8.4f %14.4f %11.4f %11.3f %11.4f %8zu %6zu %14.2f %15.4f%s\n",
+          r.estimator.c_str(), r.scorable, r.coverage, r.median_error_m, r.p90_error_m,
+          r.median_nees, r.reacquire_s, r.numerical_failures, r.resets, r.mean_update_us,
+          common_median,
           r.segments_not_reacquired > 0
               ? ("  (" + std::to_string(r.segments_not_reacquired) + " segment(s) never covered)")
                     .c_str()

@@ -123,6 +123,14 @@ OnlineEvaluationResult evaluate_online(const std::string& name, const EstimatorC
                                        const Track& track, std::span<const FlightSegment> truth,
                                        const OnlineEvaluationOptions& options);
 
+/// The comparison "on the same updates": `results` are several estimators'
+/// results on the same track and truth (with records). Returns, per result,
+/// the errors [m] at the updates that every result scored (finite error), in
+/// update order, so medians compare estimators on identical updates. Throws
+/// intercept::Error when a result has no records or the record counts differ.
+std::vector<std::vector<double>> common_scored_errors(
+    std::span<const OnlineEvaluationResult> results);
+
 /// Pools results of the same estimator over several tracks: sums the counts
 /// and update time, concatenates the per-update and per-segment values (not
 /// the records) and recomputes the medians, coverage and mean update time.
