@@ -24,8 +24,25 @@ bool non_negative(double x) { return std::isfinite(x) && x >= 0.0; }
 
 }  // namespace
 
+void RecoveryOptions::validate() const {
+  require(confirm_samples >= 3 && confirm_samples <= 16, "recovery", "confirm_samples",
+          "in [3, 16]", confirm_samples);
+  require(young_samples >= 4 && young_samples <= 32, "recovery", "young_samples", "in [4, 32]",
+          young_samples);
+  require(start_window >= 3 && start_window <= 16, "recovery", "start_window", "in [3, 16]",
+          start_window);
+  require(max_shed_samples >= 0 && max_shed_samples <= 8, "recovery", "max_shed_samples",
+          "in [0, 8]", max_shed_samples);
+  require(monitor_samples >= 3 && monitor_samples <= 16, "recovery", "monitor_samples",
+          "in [3, 16]", monitor_samples);
+  require(non_negative(young_span_s), "recovery", "young_span_s", ">= 0", young_span_s);
+  require(positive(accel_bias_sigma), "recovery", "accel_bias_sigma", "> 0", accel_bias_sigma);
+  require(non_negative(model_sigma_m), "recovery", "model_sigma_m", ">= 0", model_sigma_m);
+}
+
 void CommonOptions::validate() const {
   model.validate();
+  recovery.validate();
   require(positive(gap_reset_s), "estimator", "gap_reset_s", "> 0", gap_reset_s);
   require(positive(gate_chi2), "estimator", "gate_chi2", "> 0", gate_chi2);
 }

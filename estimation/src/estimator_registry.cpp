@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "estimator_factories.hpp"
+#include "flight_recovery.hpp"
 #include "intercept/prediction/error.hpp"
 
 namespace intercept::estimation {
@@ -33,7 +34,7 @@ std::unique_ptr<Estimator> make_estimator(const std::string& name, const Estimat
   for (const auto& [entry_name, factory] : registry()) {
     if (entry_name == name) {
       config.validate();
-      return factory(config);
+      return std::make_unique<detail::RecoveringEstimator>(factory(config), config);
     }
   }
   std::string known;

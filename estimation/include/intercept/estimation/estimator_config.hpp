@@ -12,6 +12,32 @@
 
 namespace intercept::estimation {
 
+/// The recovery from impacts and releases every estimator shares (the
+/// registry wraps each estimator in it): a run of rejected samples that agree
+/// with each other as one free flight restarts the estimator from them, and a
+/// young flight sheds first samples that do not belong to it. The arc test and
+/// both rules are stated in estimation/src/flight_recovery.hpp.
+struct RecoveryOptions {
+  bool enabled = true;
+  /// Consecutive rejected samples that, passing the arc test together, restart the flight.
+  int confirm_samples = 3;
+  /// A flight is young (its start re-tested every sample) while it holds at most
+  /// this many samples within young_span_s of its first.
+  int young_samples = 32;
+  double young_span_s = 0.15;
+  /// Most of a young flight's oldest samples the deletion test may shed at once.
+  int max_shed_samples = 8;
+  /// A young flight's first start_window samples must pass the arc test by themselves.
+  int start_window = 6;
+  /// Estimators without a gate (paper-queue): samples of the arc test that plays the gate.
+  int monitor_samples = 6;
+  /// Prior sigma of the unmodelled acceleration (Magnus, drag error) in the arc test [m/s^2].
+  double accel_bias_sigma = 3.0;
+  /// Model-error allowance added in quadrature to the measurement noise [m].
+  double model_sigma_m = 1e-3;
+  void validate() const;
+};
+
 /// Shared by all estimators.
 struct CommonOptions {
   /// The flight model the estimators assume (Morrison drag by default; the
@@ -22,6 +48,7 @@ struct CommonOptions {
   /// Chi-square gate on the normalised innovation squared (3 dof); 16.27 is the
   /// 99.9% quantile. Filters and the smoother reject measurements above it.
   double gate_chi2 = 16.27;
+  RecoveryOptions recovery;
   void validate() const;
 };
 
