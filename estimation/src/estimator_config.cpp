@@ -60,6 +60,8 @@ void WindowFitOptions::validate() const {
   require(positive(spin_prior_sigma), "window fit", "spin_prior_sigma", "> 0", spin_prior_sigma);
   require(max_iterations >= 1, "window fit", "max_iterations", ">= 1", max_iterations);
   require(positive(integration_dt_s), "window fit", "integration_dt_s", "> 0", integration_dt_s);
+  require(non_negative(unmodelled_accel_sigma), "window fit", "unmodelled_accel_sigma", ">= 0",
+          unmodelled_accel_sigma);
 }
 
 void SmootherOptions::validate() const {

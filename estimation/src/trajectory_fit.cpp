@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <utility>
 #include <vector>
@@ -248,6 +249,70 @@ class UnitPrior3 final : public ceres::SizedCostFunction<3, 3> {
   }
 };
 
+// The learned prior (flight_prior.hpp) on [k, u], u = w / spin_scale:
+//   r = L^-1 ([k, V^T spin_scale u] - mean),  L L^T = covariance,
+// V the velocity frame fixed for the solve (a linear residual, constant Jacobian).
+// Without spin (or a prior without spin) only the k marginal: r = (k - mean[0]) / sigma_k.
+class LearnedPrior final : public ceres::CostFunction {
+ public:
+  explicit LearnedPrior(bool with_spin) : with_spin_(with_spin) {
+    mutable_parameter_block_sizes()->push_back(1);
+    if (with_spin_) mutable_parameter_block_sizes()->push_back(3);
+    set_num_residuals(with_spin_ ? 4 : 1);
+  }
+  bool with_spin() const { return with_spin_; }
+
+  // Precondition: prior validated (covariance SPD); V a rotation.
+  void set(const FlightPrior& prior, const Eigen::Matrix3d& V, double spin_scale) {
+    mean_ = prior.mean;
+    if (!with_spin_) {
+      L_inverse_.setZero();
+      L_inverse_(0, 0) = 1.0 / std::sqrt(prior.covariance(0, 0));
+      return;
+    }
+    const Eigen::LLT<Eigen::Matrix4d> llt(prior.covariance);
+    L_inverse_ = llt.matrixL().solve(Eigen::Matrix4d::Identity());
+    // d[k, V^T s u] / d[k, u] = blockdiag(1, s V^T).
+    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+    A(0, 0) = 1.0;
+    A.bottomRightCorner<3, 3>() = spin_scale * V.transpose();
+    J_ = L_inverse_ * A;
+    V_scaled_t_ = spin_scale * V.transpose();
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double k = parameters[0][0];
+    if (!with_spin_) {
+      residuals[0] = (k - mean_[0]) * L_inverse_(0, 0);
+      if (jacobians != nullptr && jacobians[0] != nullptr) jacobians[0][0] = L_inverse_(0, 0);
+      return true;
+    }
+    Eigen::Vector4d y;
+    y[0] = k;
+    y.tail<3>() =
+        V_scaled_t_ * Eigen::Vector3d(parameters[1][0], parameters[1][1], parameters[1][2]);
+    const Eigen::Vector4d r = L_inverse_ * (y - mean_);
+    for (int i = 0; i < 4; ++i) residuals[i] = r[i];
+    if (jacobians != nullptr) {
+      for (int i = 0; i < 4; ++i) {
+        if (jacobians[0] != nullptr) jacobians[0][i] = J_(i, 0);
+        if (jacobians[1] != nullptr) {
+          for (int c = 0; c < 3; ++c) jacobians[1][3 * i + c] = J_(i, 1 + c);
+        }
+      }
+    }
+    return true;
+  }
+
+ private:
+  bool with_spin_;
+  Eigen::Vector4d mean_ = Eigen::Vector4d::Zero();
+  Eigen::Matrix4d L_inverse_ = Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d J_ = Eigen::Matrix4d::Identity();
+  Eigen::Matrix3d V_scaled_t_ = Eigen::Matrix3d::Identity();
+};
+
 template <int D>
 bool propagate_jets(const prediction::FlightModel& model, const FlightState& from, double t_to,
                     double max_step, FlightState& to, PropagationJacobian* J) {
@@ -396,6 +461,8 @@ struct TrajectoryFitter::Impl {
   TrajectoryCost cost;
   KPrior k_prior;
   UnitPrior3 spin_prior;
+  LearnedPrior learned_k{false};
+  LearnedPrior learned_k_spin{true};
   std::array<double, 6> x{};
   double k = 0.0;
   std::array<double, 3> u{};
@@ -450,13 +517,29 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.context = m.context.get();
   ceres::Problem problem(problem_options);
-  if (m.fit_spin) {
-    problem.AddResidualBlock(&m.cost, nullptr, m.x.data(), &m.k, m.u.data());
-    problem.AddResidualBlock(&m.spin_prior, nullptr, m.u.data());
-  } else {
-    problem.AddResidualBlock(&m.cost, nullptr, m.x.data(), &m.k);
+  const FlightPrior* prior = settings.prior;
+  const bool prior_spin = prior != nullptr && m.fit_spin && prior->has_spin();
+  if (prior != nullptr) {
+    // V from the initial velocity, fixed for this solve (the residual stays linear).
+    LearnedPrior& learned = prior_spin ? m.learned_k_spin : m.learned_k;
+    learned.set(*prior, velocity_frame(initial.v_world), spin_scale);
   }
-  problem.AddResidualBlock(&m.k_prior, nullptr, &m.k);
+  ceres::ResidualBlockId measurement_block = nullptr;
+  if (m.fit_spin) {
+    measurement_block = problem.AddResidualBlock(&m.cost, nullptr, m.x.data(), &m.k, m.u.data());
+    if (prior_spin) {
+      problem.AddResidualBlock(&m.learned_k_spin, nullptr, &m.k, m.u.data());
+    } else {
+      problem.AddResidualBlock(&m.spin_prior, nullptr, m.u.data());
+    }
+  } else {
+    measurement_block = problem.AddResidualBlock(&m.cost, nullptr, m.x.data(), &m.k);
+  }
+  if (prior == nullptr) {
+    problem.AddResidualBlock(&m.k_prior, nullptr, &m.k);
+  } else if (!prior_spin) {
+    problem.AddResidualBlock(&m.learned_k, nullptr, &m.k);
+  }
   m.k = std::max(m.k, 0.0);
 
   ceres::Solver::Options options;
@@ -500,6 +583,16 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
                     std::isfinite(summary.final_cost);
   solution.converged = solution.usable && (summary.termination_type == ceres::CONVERGENCE ||
                                            summary.termination_type == ceres::USER_SUCCESS);
+  // chi2_red of the measurements alone (Huber-robustified inside the block, no priors).
+  const int dim = m.fit_spin ? 10 : 7;
+  const int dof = 3 * static_cast<int>(measurements.size()) - dim;
+  solution.reduced_chi2 = std::numeric_limits<double>::quiet_NaN();
+  double measurement_cost = 0.0;  // Ceres' cost: half the sum of squares
+  if (solution.usable && dof > 0 &&
+      problem.EvaluateResidualBlock(measurement_block, false, &measurement_cost, nullptr,
+                                    nullptr)) {
+    solution.reduced_chi2 = 2.0 * measurement_cost / dof;
+  }
   if (!solution.usable || !settings.compute_covariance) return;
 
   ceres::Covariance::Options covariance_options;
@@ -515,7 +608,6 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
     }
   }
   if (!covariance.Compute(m.covariance_blocks, &problem)) return;
-  const int dim = m.fit_spin ? 10 : 7;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, 10, 10> C(dim, dim);
   if (!covariance.GetCovarianceMatrix(blocks, C.data())) return;
   StateCovariance P = C;
@@ -525,6 +617,9 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
   }
   P = symmetrised(P);
   if (!is_positive_definite(P)) return;
+  if (settings.scale_covariance_by_residual && solution.reduced_chi2 > 1.0) {
+    P *= solution.reduced_chi2;  // the Birge ratio (trajectory_fitter.hpp)
+  }
   solution.covariance = P;
 }
 
@@ -553,6 +648,8 @@ detail::FitSettings settings_from(const TrajectoryFitOptions& options) {
   settings.max_iterations = options.max_iterations;
   settings.integration_dt_s = options.integration_dt_s;
   settings.compute_covariance = options.compute_covariance;
+  settings.scale_covariance_by_residual = options.scale_covariance_by_residual;
+  settings.prior = options.prior ? &*options.prior : nullptr;
   return settings;
 }
 
@@ -567,6 +664,7 @@ void TrajectoryFitOptions::validate() const {
   require(std::isfinite(huber_scale_sigma), "huber_scale_sigma", "finite", huber_scale_sigma);
   require(max_iterations >= 1, "max_iterations", ">= 1", max_iterations);
   require(positive(integration_dt_s), "integration_dt_s", "> 0", integration_dt_s);
+  if (prior) prior->validate();
 }
 
 Estimate TrajectoryFitResult::to_estimate() const {
@@ -648,6 +746,7 @@ TrajectoryFitResult fit_trajectory(std::span<const Measurement> measurements, do
   result.drag_k = s.k;
   result.spin_world = s.spin_world;
   result.spin_fitted = options.fit_spin;
+  result.reduced_chi2 = solution.reduced_chi2;
   if (solution.covariance.size() > 0) result.covariance = solution.covariance;
 
   std::vector<Eigen::Vector3d> model_positions;

@@ -7,6 +7,18 @@
 //   unknowns  x = [p, v] at t_ref, k, and (fit_spin) u = w / spin_prior_sigma
 //             (the spin is scaled to unit prior so the Jacobian is well conditioned)
 //   cost      sum_i rho(|W_i (p_model(t_i) - z_i)|^2) + ((k - k0)/sigma_k)^2 + |u|^2
+//             or, with a FlightPrior (flight_prior.hpp), its whitened residual in place of
+//             the k prior (and, with spin and a drag-magnus prior, of the spin prior too):
+//               r = L^-1 ([k, V^T w] - mean),  L L^T = covariance,  V = V(v_initial)
+//             (drag only: r = (k - mean[0]) / sqrt(covariance(0, 0))). V is the velocity
+//             frame of the initial state's velocity, fixed for the solve, so r is linear.
+// After the solve the covariance (J^T J)^-1 is multiplied by max(1, chi2_red),
+//   chi2_red = sum_i rho(|e_i|^2) / (3 N - n),  n = 7 (drag) or 10 (spin),
+// the Huber-robustified whitened measurement residuals as the fit uses them,
+// priors excluded (the Birge ratio: scale a least-squares covariance by the
+// reduced chi-square of its own residuals: Numerical Recipes, 3rd ed., 15.6;
+// the scale factor S = sqrt(chi2 / (N - 1)) of the PDG's Review of Particle
+// Physics, Introduction, unconstrained averaging).
 // with W_i = L_i^-1, R_i = L_i L_i^T (Cholesky), rho the Huber loss. The model
 // integrates FlightModel::acceleration_with_k from t_ref forwards over the later
 // measurements and backwards over the earlier ones with RK4 steps <= max_step,
@@ -22,6 +34,7 @@
 #include <span>
 #include <string>
 
+#include "intercept/estimation/flight_prior.hpp"
 #include "intercept/estimation/measurement.hpp"
 #include "intercept/prediction/flight_model.hpp"
 #include "intercept/prediction/integrator.hpp"
@@ -100,6 +113,11 @@ struct FitSettings {
   bool compute_covariance = true;
   /// Ceres' relative cost-change convergence test.
   double function_tolerance = 1e-6;
+  /// Replaces the k prior (and, with spin and a prior that has spin, the spin
+  /// prior) when set; not owned, must outlive the solve. Validated by the caller.
+  const FlightPrior* prior = nullptr;
+  /// Multiply the covariance by max(1, chi2_red) (the header's rule).
+  bool scale_covariance_by_residual = true;
 };
 
 struct FitSolution {
@@ -111,6 +129,8 @@ struct FitSolution {
   int jacobian_evaluations = 0;
   int residual_evaluations = 0;
   double final_cost = 0.0;
+  /// chi2_red of the header (nan when 3 N <= n); the covariance was scaled by max(1, it).
+  double reduced_chi2 = 0.0;
 };
 
 /// Reusable solver of the batch problem above (buffers kept between calls).

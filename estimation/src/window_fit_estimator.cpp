@@ -14,6 +14,15 @@
 //      solution propagated to the new time (a polynomial guess the first time);
 //   4. a fit that does not converge, is not finite or has no covariance leaves
 //      everything as before (kNumericalFailure): the measurement is dropped.
+//
+// Covariance: the fit's (J^T J)^-1 times max(1, chi2_red) of the window's own
+// residuals (trajectory_fitter.hpp); ceres-drag then adds the bias a constant
+// unmodelled acceleration of sigma unmodelled_accel_sigma leaves at the newest
+// time of a window of span T (estimator_config.hpp):
+//   P_pp += s^2 T^4/144 I,  P_pv += s^2 T^3/24 I,  P_vv += s^2 T^2/4 I.
+// Prior: EstimatorConfig::prior, when set, replaces the k prior (and for
+// ceres-drag-magnus the spin prior) inside the fit, in the velocity frame of the
+// solve's initial velocity (trajectory_fitter.hpp); the first guess takes its k mean.
 
 #include <Eigen/Cholesky>
 
@@ -38,7 +47,11 @@ class WindowFitEstimator final : public Estimator {
       : common_(config.common),
         options_(config.window_fit),
         fitter_(config.common.model, fit_spin),
-        fit_spin_(fit_spin) {
+        fit_spin_(fit_spin),
+        prior_(config.prior) {
+    settings_.prior = prior_ ? &*prior_ : nullptr;
+    if (!fit_spin_)
+      model_accel_variance_ = options_.unmodelled_accel_sigma * options_.unmodelled_accel_sigma;
     settings_.k_prior_mean = options_.k_prior_mean;
     settings_.k_prior_sigma = options_.k_prior_sigma;
     settings_.spin_prior_sigma = options_.spin_prior_sigma;
@@ -48,6 +61,9 @@ class WindowFitEstimator final : public Estimator {
     settings_.compute_covariance = true;
     buffer_.reserve(kBufferReserve);
   }
+
+  WindowFitEstimator(const WindowFitEstimator&) = delete;  // settings_.prior points into it
+  WindowFitEstimator& operator=(const WindowFitEstimator&) = delete;
 
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
@@ -99,7 +115,8 @@ class WindowFitEstimator final : public Estimator {
       return result;
     }
     if (!have_initial) {
-      initial = detail::polynomial_guess(window, m.t_s, options_.k_prior_mean);
+      initial = detail::polynomial_guess(window, m.t_s,
+                                         prior_ ? prior_->k_mean() : options_.k_prior_mean);
     }
     fitter_.solve(window, initial, settings_, candidate_);
     if (!candidate_.converged || candidate_.covariance.size() == 0) {
@@ -108,6 +125,7 @@ class WindowFitEstimator final : public Estimator {
       result.status = UpdateStatus::kNumericalFailure;
       return result;
     }
+    add_model_error(window.back().t_s - window.front().t_s, candidate_.covariance);
     solution_ = candidate_;
     solution_start_s_ = window.front().t_s;
     accept(m.t_s);
@@ -148,6 +166,21 @@ class WindowFitEstimator final : public Estimator {
     consecutive_outliers_ = 0;
   }
 
+  // The unmodelled-acceleration bias of the header over a window of span T.
+  void add_model_error(double T, detail::StateCovariance& P) const {
+    if (model_accel_variance_ <= 0.0) return;
+    const double T2 = T * T;
+    const double pp = model_accel_variance_ * T2 * T2 / 144.0;
+    const double pv = model_accel_variance_ * T2 * T / 24.0;
+    const double vv = model_accel_variance_ * T2 / 4.0;
+    for (int i = 0; i < 3; ++i) {
+      P(i, i) += pp;
+      P(i, 3 + i) += pv;
+      P(3 + i, i) += pv;
+      P(3 + i, 3 + i) += vv;
+    }
+  }
+
   // Drops the measurements before the window now and then, so a sliding window
   // does not grow the buffer without bound.
   void compact() {
@@ -179,6 +212,8 @@ class WindowFitEstimator final : public Estimator {
   detail::TrajectoryFitter fitter_;
   detail::FitSettings settings_;
   bool fit_spin_;
+  std::optional<FlightPrior> prior_;  // settings_.prior points here
+  double model_accel_variance_ = 0.0;
   std::vector<detail::WhitenedMeasurement> buffer_;
   std::size_t begin_ = 0;
   std::optional<detail::FitSolution> solution_;

@@ -237,5 +237,168 @@ TEST(TrajectoryFit, BadInputThrowsNamingTheProblem) {
   }
 }
 
+// ---------------------------------------------------------------------------
+// Reduced chi-square, covariance scaling and the learned prior (issue 16).
+
+// Fitted [p, v, k, w] of fit_trajectory before the covariance scaling and the
+// learned prior existed (main at 085ab2b, printed with %.17g): without a prior
+// the estimates must not move by a single bit.
+TEST(TrajectoryFit, WithoutAPriorTheEstimatesAreBitForBitThoseBeforeTheScaling) {
+  // GIVEN the drag track of seed 7 and the spinning track of seed 8
+  SyntheticTrackOptions drag;
+  drag.seed = 7;
+  SyntheticTrackOptions spin;
+  spin.seed = 8;
+  spin.spin_world = 100.0 * side_axis(spin.v0_world);
+  const testing::SyntheticTrack drag_track = testing::make_synthetic_track(drag);
+  const testing::SyntheticTrack spin_track = testing::make_synthetic_track(spin);
+  // WHEN fitted with the default options
+  const TrajectoryFitResult a = fit_trajectory(
+      drag_track.measurements, drag_track.measurements.front().t_s, TrajectoryFitOptions{});
+  const TrajectoryFitResult b = fit_trajectory(
+      spin_track.measurements, spin_track.measurements.front().t_s, magnus_options());
+  // THEN p, v, k and the spin are exactly main's
+  const auto expect_exact = [](const TrajectoryFitResult& fit, const std::vector<double>& pinned) {
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(fit.p_world[i], pinned[static_cast<std::size_t>(i)]) << "p " << i;
+      EXPECT_EQ(fit.v_world[i], pinned[static_cast<std::size_t>(3 + i)]) << "v " << i;
+      EXPECT_EQ(fit.spin_world[i], pinned[static_cast<std::size_t>(7 + i)]) << "spin " << i;
+    }
+    EXPECT_EQ(fit.drag_k, pinned[6]);
+  };
+  expect_exact(
+      a, {-0.00072292058231703113, 0.00013636293924551882, 1.5007437389845473, 4.0033852249695645,
+          1.0003786391664222, 2.9977289444692605, 0.15027220594201507, 0.0, 0.0, 0.0});
+  expect_exact(b, {0.00013394350773866483, -0.00054178565390310812, 1.5004377380247154,
+                   3.9995156268003353, 1.0086967748634357, 2.9966513396166437, 0.15023757620368383,
+                   -23.392999353741605, 96.651846136709679, -1.1091895714778355});
+}
+
+TEST(TrajectoryFit, ReducedChiSquareIsNearOneWhenRIsRightAndScalesTheCovarianceWhenNot) {
+  // GIVEN a spinning track with 2 mm noise, and the same samples whose R claims 1 mm
+  const testing::SyntheticTrack track = testing::make_synthetic_track(spinning_track(11));
+  std::vector<Measurement> overconfident = track.measurements;
+  for (Measurement& m : overconfident) m.R /= 4.0;
+  const double t0 = track.measurements.front().t_s;
+  TrajectoryFitOptions plain = magnus_options();
+  plain.huber_scale_sigma = 0.0;  // chi2 of plain least squares: 4x with R / 4
+  TrajectoryFitOptions unscaled = plain;
+  unscaled.scale_covariance_by_residual = false;
+  // WHEN each is fitted, with and without the scaling
+  const TrajectoryFitResult right = fit_trajectory(track.measurements, t0, plain);
+  const TrajectoryFitResult wrong = fit_trajectory(overconfident, t0, plain);
+  const TrajectoryFitResult wrong_unscaled = fit_trajectory(overconfident, t0, unscaled);
+  const TrajectoryFitResult right_unscaled = fit_trajectory(track.measurements, t0, unscaled);
+  ASSERT_TRUE(right.converged && wrong.converged && wrong_unscaled.converged);
+  ASSERT_EQ(wrong.covariance.rows(), 10);
+  ASSERT_EQ(wrong_unscaled.covariance.rows(), 10);
+  std::cout << "[ measured ] reduced chi2: R right " << right.reduced_chi2 << ", R / 4 "
+            << wrong.reduced_chi2 << " (" << track.measurements.size() << " samples)\n";
+  // THEN chi2_red is ~1 with the right R (3N - 10 = 293 dof: sd ~ 0.08) and 4x that with
+  // R / 4 (to 1e-3: the priors, which do not scale with R, move the optimum a little)
+  EXPECT_NEAR(right.reduced_chi2, 1.0, 0.25);
+  EXPECT_NEAR(wrong.reduced_chi2, 4.0 * right.reduced_chi2, 1e-3 * wrong.reduced_chi2);
+  // AND the overconfident fit's covariance is its (J^T J)^-1 times chi2_red ...
+  EXPECT_VEC_NEAR(wrong.covariance, wrong.reduced_chi2 * wrong_unscaled.covariance,
+                  1e-9 * wrong.covariance.cwiseAbs().maxCoeff());
+  // ... which is (nearly; the priors do not scale with R) the honest fit's covariance
+  EXPECT_NEAR(sigma(wrong, 3) / sigma(right, 3), 1.0, 0.15);
+  EXPECT_NEAR(sigma(wrong, 6) / sigma(right, 6), 1.0, 0.15);
+  // AND the scaling never shrinks: chi2_red < 1 leaves (J^T J)^-1 as it is
+  if (right.reduced_chi2 < 1.0) {
+    EXPECT_VEC_NEAR(right.covariance, right_unscaled.covariance, 0.0);
+  } else {
+    EXPECT_VEC_NEAR(right.covariance, right.reduced_chi2 * right_unscaled.covariance,
+                    1e-9 * right.covariance.cwiseAbs().maxCoeff());
+  }
+  // AND with the Huber loss the chi2 is of the robustified residuals (smaller, > 1)
+  const TrajectoryFitResult huber = fit_trajectory(overconfident, t0, magnus_options());
+  EXPECT_GT(huber.reduced_chi2, 1.5);
+  EXPECT_LT(huber.reduced_chi2, wrong.reduced_chi2);
+}
+
+// The prior at the truth of a spinning_track: k = 0.15 and 100 rad/s about the
+// side axis, which is e_side of the velocity frame of an in-plane flight.
+FlightPrior prior_at_truth(double k_sigma, double spin_sigma) {
+  FlightPrior prior;
+  prior.model = "drag-magnus";
+  prior.mean << 0.15, 0.0, 100.0, 0.0;
+  prior.covariance = Eigen::Vector4d(k_sigma * k_sigma, spin_sigma * spin_sigma,
+                                     spin_sigma * spin_sigma, spin_sigma * spin_sigma)
+                         .asDiagonal();
+  return prior;
+}
+
+TEST(TrajectoryFit, ATightPriorAtTheTruthShrinksTheKAndSpinErrorsOfAShortFit) {
+  // GIVEN 0.1 s of spinning tracks (21 samples: k and spin poorly observed)
+  double k_sq_free = 0.0, k_sq_prior = 0.0, w_sq_free = 0.0, w_sq_prior = 0.0;
+  constexpr int kSeeds = 6;
+  for (int seed = 0; seed < kSeeds; ++seed) {
+    SyntheticTrackOptions options = spinning_track(200 + static_cast<std::uint32_t>(seed));
+    options.duration_s = 0.1;
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    const Eigen::Vector3d w_true = options.spin_world;
+    // WHEN fitted without and with a tight prior at the truth
+    TrajectoryFitOptions with_prior = magnus_options();
+    with_prior.prior = prior_at_truth(0.005, 5.0);
+    const double t0 = track.measurements.front().t_s;
+    const TrajectoryFitResult free = fit_trajectory(track.measurements, t0, magnus_options());
+    const TrajectoryFitResult tight = fit_trajectory(track.measurements, t0, with_prior);
+    ASSERT_TRUE(free.converged && tight.converged) << "seed " << seed;
+    k_sq_free += std::pow(free.drag_k - 0.15, 2);
+    k_sq_prior += std::pow(tight.drag_k - 0.15, 2);
+    w_sq_free += (free.spin_world - w_true).squaredNorm();
+    w_sq_prior += (tight.spin_world - w_true).squaredNorm();
+    // AND the prior's spin is where the fit ends up (the prior dominates 0.1 s)
+    EXPECT_LT((tight.spin_world - w_true).norm(), 4.0 * std::sqrt(3.0) * 5.0) << "seed " << seed;
+  }
+  const double k_rms_free = std::sqrt(k_sq_free / kSeeds);
+  const double k_rms_prior = std::sqrt(k_sq_prior / kSeeds);
+  const double w_rms_free = std::sqrt(w_sq_free / kSeeds);
+  const double w_rms_prior = std::sqrt(w_sq_prior / kSeeds);
+  std::cout << "[ measured ] 0.1 s fits, RMS error without / with the prior: k " << k_rms_free
+            << " / " << k_rms_prior << " 1/m, spin " << w_rms_free << " / " << w_rms_prior
+            << " rad/s\n";
+  // THEN both errors shrink, by a wide margin
+  EXPECT_LT(k_rms_prior, 0.5 * k_rms_free);
+  EXPECT_LT(w_rms_prior, 0.5 * w_rms_free);
+}
+
+TEST(TrajectoryFit, ADragFitUsesOnlyThePriorsKMarginal) {
+  // GIVEN a drag-magnus prior with a k-spin correlation and a far-off spin mean
+  FlightPrior prior = prior_at_truth(0.02, 50.0);
+  prior.mean[3] = 400.0;
+  prior.covariance(0, 2) = prior.covariance(2, 0) = 0.5 * 0.02 * 50.0;
+  SyntheticTrackOptions options;
+  options.seed = 12;
+  options.duration_s = 0.15;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+  // WHEN a drag-only fit takes it, and another takes k_prior = its k marginal
+  TrajectoryFitOptions learned;
+  learned.prior = prior;
+  TrajectoryFitOptions marginal;
+  marginal.k_prior_mean = prior.mean[0];
+  marginal.k_prior_sigma = std::sqrt(prior.covariance(0, 0));
+  const double t0 = track.measurements.front().t_s;
+  const TrajectoryFitResult a = fit_trajectory(track.measurements, t0, learned);
+  const TrajectoryFitResult b = fit_trajectory(track.measurements, t0, marginal);
+  // THEN the two fits are the same
+  ASSERT_TRUE(a.converged && b.converged);
+  EXPECT_VEC_NEAR(a.p_world, b.p_world, 1e-12);
+  EXPECT_VEC_NEAR(a.v_world, b.v_world, 1e-12);
+  EXPECT_NEAR(a.drag_k, b.drag_k, 1e-12);
+  EXPECT_VEC_NEAR(a.covariance, b.covariance, 1e-15);
+  // AND an invalid prior is refused naming it
+  TrajectoryFitOptions bad;
+  bad.prior = prior;
+  bad.prior->covariance(0, 0) = -1.0;
+  try {
+    fit_trajectory(track.measurements, t0, bad);
+    ADD_FAILURE() << "no throw for a prior whose covariance is not positive definite";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("covariance"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace intercept::estimation

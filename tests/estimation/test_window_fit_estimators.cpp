@@ -12,6 +12,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "intercept/estimation/estimator_registry.hpp"
@@ -395,6 +396,126 @@ TEST(CeresDrag, ANonConvergedFitMidTrackFallsBackToThePreviousEstimate) {
     EXPECT_GT(accepted_count, 10);
     ASSERT_TRUE(estimator->estimate().has_value());
     EXPECT_LT((estimator->estimate()->p_world - track.back().p_world).norm(), 0.1);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Covariance that admits model error and the learned prior (issue 16).
+
+TEST(CeresDrag, WithoutAPriorTheEstimatesAreBitForBitThoseBeforeTheScaling) {
+  // GIVEN 0.25 s brisk throws (ceres-drag: no spin; ceres-drag-magnus: 60 rad/s
+  // about the side axis), which neither gate rejects a sample of
+  // WHEN each estimator has seen them
+  // THEN the state and k are exactly main's (085ab2b, printed with %.17g): the
+  // scaled covariance changes no estimate where the gate decides nothing
+  const std::vector<std::pair<std::string, std::vector<double>>> pinned = {
+      {"ceres-drag",
+       {1.5330757902730459, 0.32826015516250334, 2.0937378996262241, 5.4163515842371375,
+        1.1599649828874898, 0.91706322248000183, 0.15424076189007069, 0.0, 0.0, 0.0}},
+      {"ceres-drag-magnus",
+       {1.5584573590664632, 0.33407913332249217, 2.0282741820724715, 5.557402621950299,
+        1.2187696749399006, 0.42626175537567207, 0.15419092326526948, 73.544578124351077,
+        78.948011515387108, 27.018157014178698}}};
+  for (const auto& [name, values] : pinned) {
+    SyntheticTrackOptions options = brisk_throw(9, 0.25);
+    if (name == "ceres-drag-magnus") options.spin_world = 60.0 * side_axis(options.v0_world);
+    const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+    const auto estimator = make_estimator(name);
+    int outliers = 0;
+    for (const Measurement& m : track.measurements) {
+      if (estimator->update(m).status == UpdateStatus::kOutlier) ++outliers;
+    }
+    EXPECT_EQ(outliers, 0) << name;
+    const std::optional<Estimate> e = estimator->estimate();
+    ASSERT_TRUE(e.has_value()) << name;
+    const Eigen::Vector3d spin = e->spin_world.value_or(Eigen::Vector3d::Zero());
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(e->p_world[i], values[static_cast<std::size_t>(i)]) << name << " p " << i;
+      EXPECT_EQ(e->v_world[i], values[static_cast<std::size_t>(3 + i)]) << name << " v " << i;
+      EXPECT_EQ(spin[i], values[static_cast<std::size_t>(7 + i)]) << name << " spin " << i;
+    }
+    EXPECT_EQ(*e->drag_k, values[6]) << name;
+  }
+}
+
+TEST(CeresDrag, UnmodelledAccelerationAddsTheBiasOfTheWindowToThePositionAndVelocity) {
+  // GIVEN a spin-free throw (no gate decision depends on the covariance) and
+  // ceres-drag with and without an unmodelled acceleration of 2 m/s^2
+  const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(13, 0.2));
+  EstimatorConfig none;
+  none.window_fit.unmodelled_accel_sigma = 0.0;
+  EstimatorConfig some;
+  some.window_fit.unmodelled_accel_sigma = 2.0;
+  const auto a = make_estimator("ceres-drag", none);
+  const auto b = make_estimator("ceres-drag", some);
+  const std::optional<Estimate> ea = run(*a, track.measurements);
+  const std::optional<Estimate> eb = run(*b, track.measurements);
+  ASSERT_TRUE(ea && eb);
+  // THEN the state is the same, and the covariances differ by
+  // s^2 [T^4/144, T^3/24; T^3/24, T^2/4] per axis on [p, v] only (T the window span)
+  EXPECT_EQ(ea->p_world, eb->p_world);
+  EXPECT_EQ(ea->v_world, eb->v_world);
+  const double T = track.measurements.back().t_s - track.measurements.front().t_s;
+  Eigen::MatrixXd expected = ea->covariance;
+  for (int i = 0; i < 3; ++i) {
+    expected(i, i) += 4.0 * std::pow(T, 4) / 144.0;
+    expected(i, 3 + i) += 4.0 * std::pow(T, 3) / 24.0;
+    expected(3 + i, i) += 4.0 * std::pow(T, 3) / 24.0;
+    expected(3 + i, 3 + i) += 4.0 * T * T / 4.0;
+  }
+  EXPECT_VEC_NEAR(eb->covariance, expected, 1e-12);
+  // AND ceres-drag-magnus (its model has the Magnus force) takes no such term
+  const auto c = make_estimator("ceres-drag-magnus", none);
+  const auto d = make_estimator("ceres-drag-magnus", some);
+  const std::optional<Estimate> ec = run(*c, track.measurements);
+  const std::optional<Estimate> ed = run(*d, track.measurements);
+  ASSERT_TRUE(ec && ed);
+  EXPECT_VEC_NEAR(ec->covariance, ed->covariance, 0.0);
+}
+
+TEST(CeresDrag, ATightPriorAtTheTruthShrinksTheKAndSpinErrorsOfAShortWindow) {
+  // GIVEN 0.1 s of brisk throws spinning at 100 rad/s about the side axis (= e_side of
+  // the velocity frame), and a tight prior at that truth
+  FlightPrior prior;
+  prior.model = "drag-magnus";
+  prior.mean << 0.15, 0.0, 100.0, 0.0;
+  prior.covariance = Eigen::Vector4d(0.005 * 0.005, 25.0, 25.0, 25.0).asDiagonal();
+  EstimatorConfig with_prior;
+  with_prior.prior = prior;
+  for (const std::string name : {"ceres-drag", "ceres-drag-magnus"}) {
+    const bool magnus = name == "ceres-drag-magnus";
+    double k_sq_free = 0.0, k_sq_prior = 0.0, w_sq_free = 0.0, w_sq_prior = 0.0;
+    constexpr int kSeeds = 5;
+    for (int seed = 0; seed < kSeeds; ++seed) {
+      SyntheticTrackOptions options = brisk_throw(300 + static_cast<std::uint32_t>(seed), 0.1);
+      if (magnus) options.spin_world = 100.0 * side_axis(options.v0_world);
+      const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+      // WHEN the estimator has seen them without and with the prior
+      const auto free = make_estimator(name);
+      const auto tight = make_estimator(name, with_prior);
+      const std::optional<Estimate> a = run(*free, track.measurements);
+      const std::optional<Estimate> b = run(*tight, track.measurements);
+      ASSERT_TRUE(a && b) << name << " seed " << seed;
+      k_sq_free += std::pow(*a->drag_k - 0.15, 2);
+      k_sq_prior += std::pow(*b->drag_k - 0.15, 2);
+      if (magnus) {
+        w_sq_free += (*a->spin_world - options.spin_world).squaredNorm();
+        w_sq_prior += (*b->spin_world - options.spin_world).squaredNorm();
+      }
+    }
+    const double k_free = std::sqrt(k_sq_free / kSeeds);
+    const double k_prior = std::sqrt(k_sq_prior / kSeeds);
+    std::cout << "[ measured ] " << name << " 0.1 s, RMS error without / with the prior: k "
+              << k_free << " / " << k_prior;
+    // THEN k's error shrinks (and the spin's, for ceres-drag-magnus)
+    EXPECT_LT(k_prior, 0.5 * k_free) << name;
+    if (magnus) {
+      const double w_free = std::sqrt(w_sq_free / kSeeds);
+      const double w_prior = std::sqrt(w_sq_prior / kSeeds);
+      std::cout << " 1/m, spin " << w_free << " / " << w_prior << " rad/s";
+      EXPECT_LT(w_prior, 0.5 * w_free) << name;
+    }
+    std::cout << "\n";
   }
 }
 

@@ -71,6 +71,15 @@ struct WindowFitOptions {
   int max_iterations = 25;
   /// Integration step of the residual model [s].
   double integration_dt_s = 0.002;
+  /// ceres-drag only: standard deviation per axis of the acceleration its model
+  /// leaves out (the Magnus force of a spinning ball) [m/s^2]; 0 = none. A constant
+  /// unmodelled acceleration b biases a fit over a window of span T at its newest
+  /// time by [dp, dv] = b [T^2/12, T/2] (a line fitted to b tau^2/2 on [-T, 0]), so
+  /// the [p, v] covariance gains sigma^2 [T^4/144, T^3/24; T^3/24, T^2/4] per axis.
+  /// Default from physics, not fitted to data: the Magnus acceleration
+  /// c_M |w| |v| of the default ball (c_M = 5.7e-3) at 30 rad/s and 5 m/s is
+  /// 0.86 m/s^2, about 0.5 m/s^2 per axis.
+  double unmodelled_accel_sigma = 0.5;
   void validate() const;
 };
 

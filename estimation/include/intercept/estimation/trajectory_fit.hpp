@@ -21,7 +21,22 @@
 //   + |w|^2 / spin_prior_sigma^2,   rho = Huber with scale huber_scale_sigma,
 // applied to each measurement's 3-D whitened residual (rho(s) = s for s <= b^2,
 // 2 b sqrt(s) - b^2 beyond). The covariance is the Gauss-Newton one at the
-// optimum, (J^T J)^-1 of the robustified, whitened residuals and priors.
+// optimum, (J^T J)^-1 of the robustified, whitened residuals and priors,
+// multiplied by max(1, chi2_red) with
+//   chi2_red = sum_i rho(|W_i (p_model(t_i) - z_i)|^2) / (3 N - n),  n = 7 (drag) or 10 (spin),
+// the Huber-robustified whitened measurement residuals as the fit uses them,
+// without the priors' residuals: a fit whose residuals exceed the noise its R
+// claims (model error, R too small) widens its covariance by that ratio (the
+// Birge ratio, Numerical Recipes 3rd ed. 15.6; the PDG's scale factor). Never
+// shrunk below (J^T J)^-1.
+//
+// With `prior` (a FlightPrior learned from recorded tracks, flight_prior.hpp)
+// the k prior above is replaced by the whitened Gaussian residual
+//   r = L^-1 ([k, V^T w] - mean),  L L^T = prior covariance,
+// V = velocity_frame(v) of the initial guess's (or warm start's) velocity,
+// fixed for the solve so the residual is a plain linear prior; the spin prior
+// is replaced too when fit_spin and the prior has spin. Without spin (or with a
+// "drag" prior) only the k marginal: (k - mean[0]) / sqrt(covariance(0, 0)).
 // All measurements share one integration pass (one Ceres residual block), so a
 // fit costs O(N) integration steps. Without a warm start the fit starts from a
 // per-axis quadratic fit of the samples nearest t_ref (k = k_initial, no spin)
@@ -30,10 +45,12 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "intercept/estimation/flight_prior.hpp"
 #include "intercept/estimation/measurement.hpp"
 #include "intercept/prediction/flight_model.hpp"
 
@@ -54,6 +71,10 @@ struct TrajectoryFitOptions {
   /// Longest RK4 step of the model integration [s].
   double integration_dt_s = 0.002;
   bool compute_covariance = true;
+  /// Multiply the covariance by max(1, reduced_chi2) (the header's rule).
+  bool scale_covariance_by_residual = true;
+  /// A learned prior replacing k_prior_* (and, with fit_spin and spin in it, spin_prior_sigma).
+  std::optional<FlightPrior> prior;
   /// Throws intercept::Error naming the first invalid field.
   void validate() const;
 };
@@ -75,8 +96,10 @@ struct TrajectoryFitResult {
   /// positive definite with a margin (every variable keeps > 1e-10 of its variance unexplained
   /// by the others).
   Eigen::MatrixXd covariance;
-  double rms_m = 0.0;                        ///< RMS of the 3-D residual norms
-  double max_residual_m = 0.0;               ///< largest 3-D residual norm
+  double rms_m = 0.0;           ///< RMS of the 3-D residual norms
+  double max_residual_m = 0.0;  ///< largest 3-D residual norm
+  /// chi2_red of the header (Huber-robustified, priors excluded); nan when 3 N <= n.
+  double reduced_chi2 = 0.0;
   std::vector<Eigen::Vector3d> residuals_m;  ///< measured minus model, per measurement
 
   /// The fitted state at t_ref as an Estimate (drag_k and, with spin, spin_world set).
