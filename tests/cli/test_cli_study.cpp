@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -206,6 +207,25 @@ TEST(CliStudy, RefusesAnOutputDirectoryItCannotWrite) {
   const std::string file = dir + "/not-a-dir";
   std::ofstream(file) << "x";
   expect_usage_error({"study", "--trials", "1", "--out", file}, "--out");
+}
+
+TEST(CliStudy, CeresDragsCovarianceAdmitsTheUnmodelledSpin) {
+  // GIVEN the study's 60 throws of seed 2026 (spin up to 30 rad/s per axis in the
+  // truth; ceres-drag's model has none)
+  const CommandResult result = intercept_cli(
+      {"study", "--estimators", "ceres-drag", "--trials", "60", "--seed", "2026", "--json"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const auto doc = nlohmann::json::parse(result.out);
+  ASSERT_EQ(doc["estimators"].size(), 1u);
+  const auto& row = doc["estimators"][0];
+  ASSERT_TRUE(row["median_nees"].is_number()) << row.dump();
+  const double median = row["median_nees"].get<double>();
+  std::cout << "[ measured ] ceres-drag study (60 throws, seed 2026): median NEES " << median
+            << ", mean " << row["mean_nees"] << " (6 dof)\n";
+  // THEN its [p, v] NEES is within 5x of the 6 expected (issue 16: <= 30), and not
+  // an overcautious covariance either (median of chi-square with 6 dof: 5.35)
+  EXPECT_LE(median, 30.0);
+  EXPECT_GE(median, 1.0);
 }
 
 }  // namespace

@@ -154,10 +154,11 @@ TEST_F(CliTracks, SkipBadRowsReportsTheCount) {
 
 void expect_segment_keys(const nlohmann::json& segment, bool spin, std::size_t params) {
   for (const char* key : {"t_start", "t_end", "samples", "p0", "v0", "k", "spin", "rms_m",
-                          "max_residual_m", "covariance"}) {
+                          "max_residual_m", "reduced_chi2", "covariance"}) {
     EXPECT_TRUE(segment.contains(key)) << key;
   }
-  EXPECT_EQ(segment.size(), 10u) << segment.dump();
+  EXPECT_EQ(segment.size(), 11u) << segment.dump();
+  EXPECT_GT(segment["reduced_chi2"].get<double>(), 0.0);
   EXPECT_EQ(segment["p0"].size(), 3u);
   EXPECT_EQ(segment["v0"].size(), 3u);
   EXPECT_EQ(segment["spin"].is_array(), spin);

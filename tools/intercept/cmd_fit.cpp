@@ -96,6 +96,7 @@ int run_fit(const FitArgs& args) {
         entry["spin"] = fit_options.fit_spin ? to_json(fit.spin_world) : nlohmann::json(nullptr);
         entry["rms_m"] = fit.rms_m;
         entry["max_residual_m"] = fit.max_residual_m;
+        entry["reduced_chi2"] = fit.reduced_chi2;
         entry["covariance"] = to_json(fit.covariance);
         std::cout << (s == 0 ? "\n    " : ",\n    ") << entry.dump();
       } else {
