@@ -67,6 +67,7 @@ void SmootherOptions::validate() const {
   require(positive(accel_noise_psd), "smoother", "accel_noise_psd", "> 0", accel_noise_psd);
   require(non_negative(k_prior_mean), "smoother", "k_prior_mean", ">= 0", k_prior_mean);
   require(positive(k_prior_sigma), "smoother", "k_prior_sigma", "> 0", k_prior_sigma);
+  require(positive(spin_prior_sigma), "smoother", "spin_prior_sigma", "> 0", spin_prior_sigma);
   require(max_iterations >= 1, "smoother", "max_iterations", ">= 1", max_iterations);
 }
 

@@ -18,5 +18,6 @@ std::unique_ptr<Estimator> make_ukf_drag(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ceres_drag(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_ceres_drag_magnus(const EstimatorConfig& config);
 std::unique_ptr<Estimator> make_smoother(const EstimatorConfig& config);
+std::unique_ptr<Estimator> make_smoother_magnus(const EstimatorConfig& config);
 
 }  // namespace intercept::estimation::detail

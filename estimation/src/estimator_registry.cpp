@@ -23,6 +23,7 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
       {"ceres-drag", &detail::make_ceres_drag},
       {"ceres-drag-magnus", &detail::make_ceres_drag_magnus},
       {"smoother", &detail::make_smoother},
+      {"smoother-magnus", &detail::make_smoother_magnus},
   };
   return entries;
 }

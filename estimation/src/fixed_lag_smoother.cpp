@@ -1,29 +1,49 @@
-// smoother: a fixed-lag factor graph solved with Ceres.
+// smoother, smoother-magnus: a fixed-lag factor graph solved with Ceres.
 //
 // Variables: one state x_i = [p, v] (world frame) per accepted frame, at most
-// window_states of them, and the drag parameter k shared by all. Factors
-// (all whitened, so the cost is 1/2 sum |r|^2):
+// window_states of them, and the shared parameters s, constant over the window:
+//   smoother          s = k           (kShared = 1; the flight model without Magnus)
+//   smoother-magnus   s = [k, w]      (kShared = 4; w the spin [rad/s], world frame)
+// One implementation, templated on the width of s. Factors (all whitened, so
+// the cost is 1/2 sum |r|^2):
 //   measurement  r = W_i (p_i - z_i),                      W_i = L_i^-1, R_i = L_i L_i^T
-//   dynamics     r = L_Q^-1 (x_{i+1} - f(x_i, k, dt_i)),   f: RK4 of acceleration_with_k
+//   dynamics     r = L_Q^-1 (x_{i+1} - f(x_i, s, dt_i)),   f: RK4 of acceleration_with_k(v, k, w)
+//                (a = g - k |v| v + c_M w x v, c_M = FlightModel::magnus_coefficient(),
+//                as ekf-drag-magnus and ceres-drag-magnus; w = 0 for smoother)
 //                Q = q [dt^3/3 I, dt^2/2 I; dt^2/2 I, dt I], the discrete white-acceleration
 //                noise of PSD q = accel_noise_psd (Bar-Shalom, "continuous white noise
 //                acceleration" model), L_Q its Cholesky factor
-//   k prior      r = (k - k_prior_mean) / k_prior_sigma
-//   marginal     r = J_m ([x_0, k] - [x_0, k]_lin) + e_m on the oldest state and k
+//   s prior      r = A (s - s_prior),  A^T A the prior information of s:
+//                smoother: A = 1 / k_prior_sigma, s_prior = k_prior_mean;
+//                smoother-magnus: A = diag(1 / k_prior_sigma, 1 / spin_prior_sigma I3),
+//                s_prior = [k_prior_mean, 0]
+//   marginal     r = J_m ([x_0, s] - [x_0, s]_lin) + e_m on the oldest state and s
+//                (7 wide for smoother, 10 for smoother-magnus)
 // The first state has no prior of its own (flat): positions come from the
 // measurements and velocities from the dynamics.
 //
+// Learned prior (EstimatorConfig::prior, flight_prior.hpp): smoother takes its k
+// marginal N(mean_k, sigma_k^2) in place of k_prior_mean / k_prior_sigma.
+// smoother-magnus takes the whole Gaussian over [k, spin in the velocity frame]
+// (a "drag" prior: its k marginal only, the spin prior as without one): when
+// the second state arrives, its two-point velocity v (the first velocity the
+// smoother has) fixes the velocity frame, spin_prior_in_world(prior, v) gives
+// the world-frame mean m_w and covariance C_w of [k, w] (k-spin cross-covariance
+// included), and the s prior becomes r = L^-1 (s - m_w) with C_w = L L^T
+// (Cholesky), kept for the rest of the track (w also starts at its mean).
+//
 // When a state leaves the window it is marginalised, as in sliding-window VIO
 // (e.g. VINS-Mono, OKVIS): the factors touching it are linearised at the
-// current estimate, H = J^T J and g = J^T r over [x_0, x_1, k], x_0 is removed
+// current estimate, H = J^T J and g = J^T r over [x_0, x_1, s], x_0 is removed
 // by the Schur complement H' = H_rr - H_rm H_mm^-1 H_mr, g' = g_r - H_rm H_mm^-1 g_m,
-// and (H', g') becomes the prior factor on [x_1, k] with its linearisation point:
+// and (H', g') becomes the prior factor on [x_1, s] with its linearisation point:
 // H' = U S U^T, J_m = S^1/2 U^T, e_m = S^-1/2 U^T g'.
 //
-// The marginal covariance of the newest state and k comes from the same
+// The marginal covariance of the newest state and s comes from the same
 // linearisation: eliminating the states oldest first (block-tridiagonal
 // structure, O(window) small dense solves) leaves the information matrix of
-// [x_newest, k], whose LDLT solve against the identity is the 7x7 covariance.
+// [x_newest, s], whose LDLT solve against the identity is the covariance in the
+// Estimate's layout: [p, v, k] (7x7), or [p, v, k, w] (10x10, spin_world set).
 //
 // Rejections (state untouched): non-finite t, p or R, or R not symmetric
 // positive definite (kNotFinite); a time not after the newest state (kStale).
@@ -36,7 +56,8 @@
 // fails the filters' definiteness guard (covariance_guard.hpp) is rolled back:
 // kNumericalFailure, the measurement dropped, the estimate exactly the previous
 // one (never the unconverged iterate). Converged means Ceres' CONVERGENCE or
-// the QuadraticModelExact stop below (USER_SUCCESS).
+// the QuadraticModelExact stop below (USER_SUCCESS). A solve ending with k < 0
+// is re-solved with k held at 0 (drag never pushes), w still free.
 
 #include <ceres/ceres.h>
 
@@ -58,12 +79,12 @@ namespace intercept::estimation {
 namespace {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
-using Vec7 = Eigen::Matrix<double, 7, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Mat7 = Eigen::Matrix<double, 7, 7>;
-using Mat13 = Eigen::Matrix<double, 13, 13>;
-using Vec13 = Eigen::Matrix<double, 13, 1>;
 using RowMat6 = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
+// Row-major (Ceres' Jacobian layout), except for column vectors, which Eigen stores column-major.
+template <int Rows, int Cols>
+using CeresJacobian =
+    Eigen::Matrix<double, Rows, Cols, Cols == 1 ? Eigen::ColMajor : Eigen::RowMajor>;
 
 constexpr double kMaxSubstep = 0.005;  // RK4 sub-step of the dynamics factors [s]
 constexpr int kMaxConsecutiveOutliers = 5;
@@ -102,7 +123,9 @@ class MeasurementFactor final : public ceres::SizedCostFunction<3, 6> {
   }
 };
 
-class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, 1> {
+// x_{i+1} - f(x_i, s, dt) whitened; s = k (kShared = 1) or [k, w] (kShared = 4).
+template <int kShared>
+class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, kShared> {
  public:
   void set(const prediction::FlightModel* model, double dt, double q) {
     model_ = model;
@@ -121,6 +144,9 @@ class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, 1> {
     from.p_world = Eigen::Vector3d(parameters[0][0], parameters[0][1], parameters[0][2]);
     from.v_world = Eigen::Vector3d(parameters[0][3], parameters[0][4], parameters[0][5]);
     from.k = parameters[2][0];
+    if constexpr (kShared == 4) {
+      from.spin_world = Eigen::Vector3d(parameters[2][1], parameters[2][2], parameters[2][3]);
+    }
     detail::FlightState to;
     Vec6 e;
     const Eigen::Map<const Vec6> x_next(parameters[1]);
@@ -132,23 +158,26 @@ class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, 1> {
       Eigen::Map<Vec6>{residuals} = e;
       return e.allFinite();
     }
-    // f(x, k) does not depend on p except through p_next = p + ..., so
-    // df/dp = [I; 0] exactly and Jets are needed over [v, k] only (4 dims).
-    using Jet = ceres::Jet<double, 4>;
+    // f(x, s) does not depend on p except through p_next = p + ..., so
+    // df/dp = [I; 0] exactly and Jets are needed over [v, s] only (3 + kShared
+    // dims; 7 padded to 8 for SIMD packets).
+    constexpr int kSeeds = 3 + kShared;
+    using Jet = ceres::Jet<double, kShared == 1 ? 4 : 8>;
     prediction::Vector3<Jet> p;
     prediction::Vector3<Jet> v;
-    const prediction::Vector3<Jet> spin = prediction::Vector3<Jet>::Zero();
+    prediction::Vector3<Jet> spin = prediction::Vector3<Jet>::Zero();
     for (int i = 0; i < 3; ++i) {
       p[i] = Jet(from.p_world[i]);
       v[i] = Jet(from.v_world[i], i);
+      if constexpr (kShared == 4) spin[i] = Jet(from.spin_world[i], 4 + i);
     }
     detail::propagate(*model_, p, v, Jet(from.k, 3), spin, dt_, kMaxSubstep);
-    Eigen::Matrix<double, 6, 4> F;  // d[p, v]_next / d[v, k]
+    Eigen::Matrix<double, 6, kSeeds> F;  // d[p, v]_next / d[v, s]
     for (int i = 0; i < 3; ++i) {
       e[i] = x_next[i] - p[i].a;
       e[3 + i] = x_next[3 + i] - v[i].a;
-      F.row(i) = p[i].v.transpose();
-      F.row(3 + i) = v[i].v.transpose();
+      F.row(i) = p[i].v.template head<kSeeds>().transpose();
+      F.row(3 + i) = v[i].v.template head<kSeeds>().transpose();
     }
     if (!e.allFinite() || !F.allFinite()) return false;
     whiten(e);
@@ -157,7 +186,7 @@ class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, 1> {
       RowMat6 J;
       J.leftCols<3>().setZero();
       J.topLeftCorner<3, 3>() = -Eigen::Matrix3d::Identity();
-      J.rightCols<3>() = -F.leftCols<3>();
+      J.rightCols<3>() = -F.template leftCols<3>();
       whiten(J);
       Eigen::Map<RowMat6>{jacobians[0]} = J;
     }
@@ -167,9 +196,9 @@ class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, 1> {
       Eigen::Map<RowMat6>{jacobians[1]} = J;
     }
     if (jacobians[2] != nullptr) {
-      Vec6 J = -F.col(3);
+      CeresJacobian<6, kShared> J = -F.template rightCols<kShared>();
       whiten(J);
-      Eigen::Map<Vec6>{jacobians[2]} = J;
+      Eigen::Map<CeresJacobian<6, kShared>>{jacobians[2]} = J;
     }
     return true;
   }
@@ -192,61 +221,97 @@ class DynamicsFactor final : public ceres::SizedCostFunction<6, 6, 6, 1> {
   double d_ = 0.0;
 };
 
-class KPrior final : public ceres::SizedCostFunction<1, 1> {
- public:
-  KPrior(double mean, double sigma) : mean_(mean), inverse_sigma_(1.0 / sigma) {}
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    residuals[0] = (parameters[0][0] - mean_) * inverse_sigma_;
-    if (jacobians != nullptr && jacobians[0] != nullptr) jacobians[0][0] = inverse_sigma_;
-    return true;
-  }
-  double inverse_sigma() const { return inverse_sigma_; }
-
- private:
-  double mean_;
-  double inverse_sigma_;
+// Gaussian on the shared parameters, whitened: r = A (s - mean), A^T A its information.
+template <int kShared>
+struct SharedGaussian {
+  using Vec = Eigen::Matrix<double, kShared, 1>;
+  using Mat = Eigen::Matrix<double, kShared, kShared>;
+  Vec mean = Vec::Zero();
+  Mat A = Mat::Identity();  // L^-1 for the covariance L L^T
+  Mat information() const { return A.transpose() * A; }
 };
 
-// Marginalisation prior on [x (6), k (1)]: r = J (y - y_lin) + e.
-class MarginalPrior final : public ceres::SizedCostFunction<7, 6, 1> {
+// The prior factor of that Gaussian (its value may change between solves).
+template <int kShared>
+class SharedPrior final : public ceres::SizedCostFunction<kShared, kShared> {
  public:
-  Mat7 J = Mat7::Zero();
-  Vec7 e = Vec7::Zero();
-  Vec7 y_lin = Vec7::Zero();
+  SharedGaussian<kShared> gaussian;
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    Vec7 dy;
-    for (int i = 0; i < 6; ++i) dy[i] = parameters[0][i] - y_lin[i];
-    dy[6] = parameters[1][0] - y_lin[6];
-    Eigen::Map<Vec7>{residuals} = J * dy + e;
-    if (jacobians != nullptr) {
-      if (jacobians[0] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>>{jacobians[0]} = J.leftCols<6>();
+    const auto& A = gaussian.A;
+    if constexpr (kShared == 1) {
+      residuals[0] = (parameters[0][0] - gaussian.mean[0]) * A(0, 0);
+      if (jacobians != nullptr && jacobians[0] != nullptr) jacobians[0][0] = A(0, 0);
+    } else {
+      const Eigen::Map<const typename SharedGaussian<kShared>::Vec> s(parameters[0]);
+      Eigen::Map<typename SharedGaussian<kShared>::Vec>{residuals} = A * (s - gaussian.mean);
+      if (jacobians != nullptr && jacobians[0] != nullptr) {
+        Eigen::Map<CeresJacobian<kShared, kShared>>{jacobians[0]} = A;
       }
-      if (jacobians[1] != nullptr) Eigen::Map<Vec7>{jacobians[1]} = J.col(6);
     }
     return true;
   }
 };
 
+// Marginalisation prior on [x (6), s (kShared)]: r = J (y - y_lin) + e.
+template <int kShared>
+class MarginalPrior final : public ceres::SizedCostFunction<6 + kShared, 6, kShared> {
+ public:
+  static constexpr int kN = 6 + kShared;
+  using VecN = Eigen::Matrix<double, kN, 1>;
+  using MatN = Eigen::Matrix<double, kN, kN>;
+  MatN J = MatN::Zero();
+  VecN e = VecN::Zero();
+  VecN y_lin = VecN::Zero();
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    VecN dy;
+    for (int i = 0; i < 6; ++i) dy[i] = parameters[0][i] - y_lin[i];
+    for (int i = 0; i < kShared; ++i) dy[6 + i] = parameters[1][i] - y_lin[6 + i];
+    Eigen::Map<VecN>{residuals} = J * dy + e;
+    if (jacobians != nullptr) {
+      if (jacobians[0] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, kN, 6, Eigen::RowMajor>>{jacobians[0]} =
+            J.template leftCols<6>();
+      }
+      if (jacobians[1] != nullptr) {
+        Eigen::Map<CeresJacobian<kN, kShared>>{jacobians[1]} = J.template rightCols<kShared>();
+      }
+    }
+    return true;
+  }
+};
+
+template <int kShared>
 struct Node {
   double t_s = 0.0;
   std::array<double, 6> x{};
   MeasurementFactor measurement;
-  DynamicsFactor incoming;  // from the previous state to this one
+  DynamicsFactor<kShared> incoming;  // from the previous state to this one
   ceres::ResidualBlockId measurement_id = nullptr;
   ceres::ResidualBlockId incoming_id = nullptr;
 };
 
+template <int kShared>
 class FixedLagSmoother final : public Estimator {
+  static_assert(kShared == 1 || kShared == 4, "shared parameters: k, or [k, w]");
+  static constexpr bool kWithSpin = kShared == 4;
+  static constexpr int kN = 6 + kShared;      // [x, s]
+  static constexpr int kPair = 12 + kShared;  // [x_i, x_{i+1}, s]
+  using VecN = Eigen::Matrix<double, kN, 1>;
+  using MatN = Eigen::Matrix<double, kN, kN>;
+  using VecPair = Eigen::Matrix<double, kPair, 1>;
+  using MatPair = Eigen::Matrix<double, kPair, kPair>;
+  using Shared = std::array<double, kShared>;
+
  public:
   explicit FixedLagSmoother(const EstimatorConfig& config)
       : common_(config.common),
         options_(config.smoother),
+        learned_prior_(config.prior),
         model_(model_options(config.common.model)),
-        k_prior_(config.smoother.k_prior_mean, config.smoother.k_prior_sigma),
         nodes_(static_cast<std::size_t>(config.smoother.window_states) + 1),
         snapshot_(nodes_.size()) {
     solver_options_.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -277,7 +342,7 @@ class FixedLagSmoother final : public Estimator {
       restarted = true;
     }
     if (count_ == 0) {
-      Node& first = push_node(m);
+      Node<kShared>& first = push_node(m);
       track_start_s_ = m.t_s;
       for (int i = 0; i < 3; ++i) {
         first.x[i] = m.p_world[i];
@@ -301,11 +366,12 @@ class FixedLagSmoother final : public Estimator {
     }
 
     // Snapshot for a rollback.
-    const double k_before = k_;
+    const Shared shared_before = shared_;
+    const SharedGaussian<kShared> shared_prior_before = shared_prior_.gaussian;
     for (int i = 0; i < count_; ++i) snapshot_[static_cast<std::size_t>(i)] = node(i).x;
 
-    Node& previous = newest();
-    Node& added = push_node(m);
+    Node<kShared>& previous = newest();
+    Node<kShared>& added = push_node(m);
     if (count_ == 2) {
       const Eigen::Vector3d v = (m.p_world - previous.measurement.m.p_world) / dt;
       for (int i = 0; i < 3; ++i) {
@@ -313,6 +379,7 @@ class FixedLagSmoother final : public Estimator {
         added.x[i] = m.p_world[i];
         added.x[3 + i] = v[i];
       }
+      if constexpr (kWithSpin) use_learned_spin_prior(v);
     } else {
       for (int i = 0; i < 3; ++i) {
         added.x[i] = have_prediction ? predicted.p_world[i] : m.p_world[i];
@@ -322,32 +389,42 @@ class FixedLagSmoother final : public Estimator {
     added.incoming.set(&model_, dt, options_.accel_noise_psd);
     added.measurement_id = problem_->AddResidualBlock(&added.measurement, nullptr, added.x.data());
     added.incoming_id = problem_->AddResidualBlock(&added.incoming, nullptr, previous.x.data(),
-                                                   added.x.data(), &k_);
+                                                   added.x.data(), shared_.data());
 
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options_, problem_.get(), &summary);
-    if (summary.termination_type != ceres::FAILURE && k_ < 0.0) {
+    if (summary.termination_type != ceres::FAILURE && shared_[0] < 0.0) {
       // Drag never pushes (and the predictor refuses k < 0): re-solve on the bound.
-      k_ = 0.0;
-      problem_->SetParameterBlockConstant(&k_);
+      shared_[0] = 0.0;
+      if constexpr (kWithSpin) {
+        problem_->SetManifold(shared_.data(), &k_fixed_);  // w stays free
+      } else {
+        problem_->SetParameterBlockConstant(shared_.data());
+      }
       ceres::Solve(solver_options_, problem_.get(), &summary);
-      problem_->SetParameterBlockVariable(&k_);
+      if constexpr (kWithSpin) {
+        problem_->SetManifold(shared_.data(), nullptr);
+      } else {
+        problem_->SetParameterBlockVariable(shared_.data());
+      }
     }
     bool ok = (summary.termination_type == ceres::CONVERGENCE ||
                summary.termination_type == ceres::USER_SUCCESS) &&
-              std::isfinite(summary.final_cost) && std::isfinite(k_);
+              std::isfinite(summary.final_cost) &&
+              Eigen::Map<const Eigen::Matrix<double, kShared, 1>>(shared_.data()).allFinite();
     for (int i = 0; ok && i < count_; ++i) {
       ok = Eigen::Map<const Vec6>(node(i).x.data()).allFinite();
     }
     const bool marginalise = count_ > options_.window_states;
-    Mat7 prior_H;
-    Vec7 prior_g;
-    Mat7 covariance;
+    MatN prior_H;
+    VecN prior_g;
+    MatN covariance;
     ok = ok && eliminate(marginalise ? &prior_H : nullptr, &prior_g, covariance);
     if (!ok) {
       remove_newest_blocks();
       --count_;
-      k_ = k_before;
+      shared_ = shared_before;
+      shared_prior_.gaussian = shared_prior_before;
       for (int i = 0; i < count_; ++i) node(i).x = snapshot_[static_cast<std::size_t>(i)];
       result.status = UpdateStatus::kNumericalFailure;
       return result;
@@ -362,13 +439,14 @@ class FixedLagSmoother final : public Estimator {
 
   std::optional<Estimate> estimate() const override {
     if (!has_estimate_) return std::nullopt;
-    const Node& n = newest();
+    const Node<kShared>& n = newest();
     Estimate estimate;
     estimate.t_s = n.t_s;
     estimate.p_world = Eigen::Vector3d(n.x[0], n.x[1], n.x[2]);
     estimate.v_world = Eigen::Vector3d(n.x[3], n.x[4], n.x[5]);
     estimate.covariance = covariance_;
-    estimate.drag_k = k_;
+    estimate.drag_k = shared_[0];
+    if constexpr (kWithSpin) estimate.spin_world = spin();
     estimate.track_start_s = track_start_s_;
     return estimate;
   }
@@ -376,12 +454,16 @@ class FixedLagSmoother final : public Estimator {
   void reset() override {
     ceres::Problem::Options problem_options;
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.enable_fast_removal = true;
     problem_options.context = context_.get();  // one thread pool for every reset
     problem_ = std::make_unique<ceres::Problem>(problem_options);
-    k_ = options_.k_prior_mean;
-    problem_->AddParameterBlock(&k_, 1);
-    problem_->AddResidualBlock(&k_prior_, nullptr, &k_);
+    shared_prior_.gaussian = default_shared_prior();
+    for (int i = 0; i < kShared; ++i) {
+      shared_[static_cast<std::size_t>(i)] = shared_prior_.gaussian.mean[i];
+    }
+    problem_->AddParameterBlock(shared_.data(), kShared);
+    problem_->AddResidualBlock(&shared_prior_, nullptr, shared_.data());
     head_ = 0;
     count_ = 0;
     has_prior_ = false;
@@ -389,47 +471,96 @@ class FixedLagSmoother final : public Estimator {
     consecutive_outliers_ = 0;
   }
 
-  std::string name() const override { return "smoother"; }
+  std::string name() const override { return kWithSpin ? "smoother-magnus" : "smoother"; }
 
  private:
   static prediction::FlightModel::Options model_options(prediction::FlightModel::Options o) {
-    o.magnus_lift_coefficient = 0.0;  // no spin in this model
+    if constexpr (!kWithSpin) o.magnus_lift_coefficient = 0.0;  // no spin in this model
     return o;
   }
 
-  Node& node(int i) { return nodes_[(head_ + static_cast<std::size_t>(i)) % nodes_.size()]; }
-  const Node& node(int i) const {
+  Eigen::Vector3d spin() const {
+    if constexpr (kWithSpin) {
+      return Eigen::Vector3d(shared_[1], shared_[2], shared_[3]);
+    } else {
+      return Eigen::Vector3d::Zero();
+    }
+  }
+
+  // The prior on s at the start of a track: the options' (k_prior_*,
+  // spin_prior_sigma), with the learned prior's k marginal when one is set.
+  SharedGaussian<kShared> default_shared_prior() const {
+    SharedGaussian<kShared> prior;
+    double k_mean = options_.k_prior_mean;
+    double k_sigma = options_.k_prior_sigma;
+    if (learned_prior_) {
+      k_mean = learned_prior_->k_mean();
+      k_sigma = learned_prior_->k_sigma();
+    }
+    prior.mean.setZero();
+    prior.mean[0] = k_mean;
+    prior.A.setZero();
+    prior.A(0, 0) = 1.0 / k_sigma;
+    for (int i = 1; i < kShared; ++i) prior.A(i, i) = 1.0 / options_.spin_prior_sigma;
+    return prior;
+  }
+
+  // smoother-magnus with a learned spin prior: the whole Gaussian over [k, w]
+  // in the world frame of the first velocity v (see the header); w starts at its mean.
+  void use_learned_spin_prior(const Eigen::Vector3d& v_world) {
+    if (!learned_prior_ || !learned_prior_->has_spin()) return;
+    const WorldSpinPrior world = spin_prior_in_world(*learned_prior_, v_world);
+    typename SharedGaussian<kShared>::Mat C;
+    C(0, 0) = learned_prior_->covariance(0, 0);
+    C.template block<1, 3>(0, 1) = world.k_cross;
+    C.template block<3, 1>(1, 0) = world.k_cross.transpose();
+    C.template bottomRightCorner<3, 3>() = world.covariance;
+    const Eigen::LLT<typename SharedGaussian<kShared>::Mat> llt(C);
+    if (llt.info() != Eigen::Success || !v_world.allFinite()) return;  // keep the default
+    SharedGaussian<kShared>& gaussian = shared_prior_.gaussian;
+    gaussian.A = llt.matrixL().solve(SharedGaussian<kShared>::Mat::Identity());
+    gaussian.mean[0] = learned_prior_->k_mean();
+    gaussian.mean.template tail<3>() = world.mean;
+    for (int i = 1; i < kShared; ++i) shared_[static_cast<std::size_t>(i)] = gaussian.mean[i];
+  }
+
+  Node<kShared>& node(int i) {
     return nodes_[(head_ + static_cast<std::size_t>(i)) % nodes_.size()];
   }
-  Node& newest() { return node(count_ - 1); }
-  const Node& newest() const { return node(count_ - 1); }
+  const Node<kShared>& node(int i) const {
+    return nodes_[(head_ + static_cast<std::size_t>(i)) % nodes_.size()];
+  }
+  Node<kShared>& newest() { return node(count_ - 1); }
+  const Node<kShared>& newest() const { return node(count_ - 1); }
 
-  Node& push_node(const detail::WhitenedMeasurement& m) {
+  Node<kShared>& push_node(const detail::WhitenedMeasurement& m) {
     ++count_;
-    Node& n = newest();
+    Node<kShared>& n = newest();
     n.t_s = m.t_s;
     n.measurement.m = m;
     problem_->AddParameterBlock(n.x.data(), 6);
     return n;
   }
 
-  // The newest state (with k) propagated to the measurement's time; with an
+  // The newest state (with s) propagated to the measurement's time; with an
   // estimate, also the NIS of the measurement against it (into result).
   bool predict_newest(const detail::WhitenedMeasurement& m, const Eigen::Matrix3d& R,
                       detail::FlightState& predicted, UpdateResult& result) const {
-    const Node& n = newest();
+    const Node<kShared>& n = newest();
     detail::FlightState from;
     from.t_s = n.t_s;
     from.p_world = Eigen::Vector3d(n.x[0], n.x[1], n.x[2]);
     from.v_world = Eigen::Vector3d(n.x[3], n.x[4], n.x[5]);
-    from.k = k_;
+    from.k = shared_[0];
+    from.spin_world = spin();
     detail::PropagationJacobian F;
-    if (!detail::propagate_with_jacobian(model_, from, m.t_s, kMaxSubstep, false, predicted, &F)) {
+    if (!detail::propagate_with_jacobian(model_, from, m.t_s, kMaxSubstep, kWithSpin, predicted,
+                                         &F)) {
       return false;
     }
     if (!has_estimate_) return true;
     const double dt = m.t_s - n.t_s;
-    const Eigen::Matrix<double, 3, 7> F_p = F.topRows<3>();
+    const Eigen::Matrix<double, 3, kN> F_p = F.topRows<3>();
     const Eigen::Matrix3d Q_pp =
         Eigen::Matrix3d::Identity() * (options_.accel_noise_psd * dt * dt * dt / 3.0);
     const Eigen::Matrix3d S = F_p * covariance_ * F_p.transpose() + Q_pp + R;
@@ -441,59 +572,60 @@ class FixedLagSmoother final : public Estimator {
     return true;
   }
 
-  void add_measurement(const Node& n, Mat7& M, Vec7& g) const {
+  void add_measurement(const Node<kShared>& n, MatN& M, VecN& g) const {
     const Eigen::Vector3d p(n.x[0], n.x[1], n.x[2]);
     const Eigen::Matrix3d& W = n.measurement.m.W;
     const Eigen::Vector3d r = W * (p - n.measurement.m.p_world);
-    M.topLeftCorner<3, 3>() += W.transpose() * W;
-    g.head<3>() += W.transpose() * r;
+    M.template topLeftCorner<3, 3>() += W.transpose() * W;
+    g.template head<3>() += W.transpose() * r;
   }
 
   // Linearises all factors at the current estimate and eliminates the states
   // oldest first. prior_H / prior_g (optional): the Schur complement of the
-  // factors touching the oldest state (its marginalisation prior on [x_1, k]).
-  bool eliminate(Mat7* prior_H, Vec7* prior_g, Mat7& covariance) const {
-    Mat7 M = Mat7::Zero();
-    Vec7 g = Vec7::Zero();
+  // factors touching the oldest state (its marginalisation prior on [x_1, s]).
+  bool eliminate(MatN* prior_H, VecN* prior_g, MatN& covariance) const {
+    MatN M = MatN::Zero();
+    VecN g = VecN::Zero();
     if (has_prior_) {
-      const Node& first = node(0);
-      const double* parameters[2] = {first.x.data(), &k_};
-      Vec7 r;
-      Eigen::Matrix<double, 7, 6, Eigen::RowMajor> Jx;
-      Vec7 Jk;
-      double* jacobians[2] = {Jx.data(), Jk.data()};
+      const Node<kShared>& first = node(0);
+      const double* parameters[2] = {first.x.data(), shared_.data()};
+      VecN r;
+      Eigen::Matrix<double, kN, 6, Eigen::RowMajor> Jx;
+      CeresJacobian<kN, kShared> Js;
+      double* jacobians[2] = {Jx.data(), Js.data()};
       prior_.Evaluate(parameters, r.data(), jacobians);
-      Eigen::Matrix<double, 7, 7> J;
-      J << Jx, Jk;
+      MatN J;
+      J << Jx, Js;
       M += J.transpose() * J;
       g += J.transpose() * r;
     }
     add_measurement(node(0), M, g);
     for (int i = 0; i + 1 < count_; ++i) {
-      const Node& a = node(i);
-      const Node& b = node(i + 1);
-      const double* parameters[3] = {a.x.data(), b.x.data(), &k_};
+      const Node<kShared>& a = node(i);
+      const Node<kShared>& b = node(i + 1);
+      const double* parameters[3] = {a.x.data(), b.x.data(), shared_.data()};
       Vec6 r;
       RowMat6 Ja;
       RowMat6 Jb;
-      Vec6 Jk;
-      double* jacobians[3] = {Ja.data(), Jb.data(), Jk.data()};
+      CeresJacobian<6, kShared> Js;
+      double* jacobians[3] = {Ja.data(), Jb.data(), Js.data()};
       if (!b.incoming.Evaluate(parameters, r.data(), jacobians)) return false;
-      Eigen::Matrix<double, 6, 13> J;
-      J << Ja, Jb, Jk;
-      Mat13 H = J.transpose() * J;
-      Vec13 h = J.transpose() * r;
-      H.topLeftCorner<6, 6>() += M.topLeftCorner<6, 6>();
-      H.block<6, 1>(0, 12) += M.block<6, 1>(0, 6);
-      H.block<1, 6>(12, 0) += M.block<1, 6>(6, 0);
-      H(12, 12) += M(6, 6);
-      h.head<6>() += g.head<6>();
-      h[12] += g[6];
-      const Eigen::LDLT<Mat6> A(H.topLeftCorner<6, 6>());
+      Eigen::Matrix<double, 6, kPair> J;
+      J << Ja, Jb, Js;
+      MatPair H = J.transpose() * J;
+      VecPair h = J.transpose() * r;
+      H.template topLeftCorner<6, 6>() += M.template topLeftCorner<6, 6>();
+      H.template block<6, kShared>(0, 12) += M.template block<6, kShared>(0, 6);
+      H.template block<kShared, 6>(12, 0) += M.template block<kShared, 6>(6, 0);
+      H.template bottomRightCorner<kShared, kShared>() +=
+          M.template bottomRightCorner<kShared, kShared>();
+      h.template head<6>() += g.template head<6>();
+      h.template tail<kShared>() += g.template tail<kShared>();
+      const Eigen::LDLT<Mat6> A(H.template topLeftCorner<6, 6>());
       if (A.info() != Eigen::Success || !A.isPositive()) return false;
-      const Eigen::Matrix<double, 6, 7> B = H.topRightCorner<6, 7>();
-      M = H.bottomRightCorner<7, 7>() - B.transpose() * A.solve(B);
-      g = h.tail<7>() - B.transpose() * A.solve(h.head<6>());
+      const Eigen::Matrix<double, 6, kN> B = H.template topRightCorner<6, kN>();
+      M = H.template bottomRightCorner<kN, kN>() - B.transpose() * A.solve(B);
+      g = h.template tail<kN>() - B.transpose() * A.solve(h.template head<6>());
       M = 0.5 * (M + M.transpose()).eval();
       if (i == 0 && prior_H != nullptr) {
         *prior_H = M;
@@ -501,10 +633,10 @@ class FixedLagSmoother final : public Estimator {
       }
       add_measurement(b, M, g);
     }
-    M(6, 6) += k_prior_.inverse_sigma() * k_prior_.inverse_sigma();
-    const Eigen::LDLT<Mat7> information(M);
+    M.template bottomRightCorner<kShared, kShared>() += shared_prior_.gaussian.information();
+    const Eigen::LDLT<MatN> information(M);
     if (information.info() != Eigen::Success || !information.isPositive()) return false;
-    covariance = detail::symmetrised<Mat7>(information.solve(Mat7::Identity()));
+    covariance = detail::symmetrised<MatN>(information.solve(MatN::Identity()));
     return detail::is_positive_definite(covariance);
   }
 
@@ -514,7 +646,7 @@ class FixedLagSmoother final : public Estimator {
   // every sum) depend on addresses. This way two smoothers fed the same data agree
   // exactly.
   void remove_newest_blocks() {
-    Node& n = newest();
+    Node<kShared>& n = newest();
     problem_->RemoveResidualBlock(n.incoming_id);
     problem_->RemoveResidualBlock(n.measurement_id);
     problem_->RemoveParameterBlock(n.x.data());
@@ -522,8 +654,8 @@ class FixedLagSmoother final : public Estimator {
     n.measurement_id = nullptr;
   }
   void remove_oldest_blocks() {
-    Node& oldest = node(0);
-    Node& second = node(1);
+    Node<kShared>& oldest = node(0);
+    Node<kShared>& second = node(1);
     if (has_prior_) problem_->RemoveResidualBlock(prior_id_);
     problem_->RemoveResidualBlock(second.incoming_id);
     problem_->RemoveResidualBlock(oldest.measurement_id);
@@ -533,16 +665,16 @@ class FixedLagSmoother final : public Estimator {
     oldest.measurement_id = nullptr;
   }
 
-  // Replaces the oldest state by the prior (H, g) on [x_1, k] linearised here.
-  void marginalise_oldest(const Mat7& H, const Vec7& g) {
+  // Replaces the oldest state by the prior (H, g) on [x_1, s] linearised here.
+  void marginalise_oldest(const MatN& H, const VecN& g) {
     remove_oldest_blocks();
     head_ = (head_ + 1) % nodes_.size();
     --count_;
-    const Eigen::SelfAdjointEigenSolver<Mat7> eigen(H);
-    const Vec7 lambda = eigen.eigenvalues();
+    const Eigen::SelfAdjointEigenSolver<MatN> eigen(H);
+    const VecN lambda = eigen.eigenvalues();
     const double threshold = 1e-12 * std::max(lambda.maxCoeff(), 1e-300);
-    Node& first = node(0);
-    for (int j = 0; j < 7; ++j) {
+    Node<kShared>& first = node(0);
+    for (int j = 0; j < kN; ++j) {
       if (lambda[j] > threshold) {
         const double s = std::sqrt(lambda[j]);
         prior_.J.row(j) = s * eigen.eigenvectors().col(j).transpose();
@@ -553,29 +685,31 @@ class FixedLagSmoother final : public Estimator {
       }
     }
     for (int i = 0; i < 6; ++i) prior_.y_lin[i] = first.x[i];
-    prior_.y_lin[6] = k_;
-    prior_id_ = problem_->AddResidualBlock(&prior_, nullptr, first.x.data(), &k_);
+    for (int i = 0; i < kShared; ++i) prior_.y_lin[6 + i] = shared_[static_cast<std::size_t>(i)];
+    prior_id_ = problem_->AddResidualBlock(&prior_, nullptr, first.x.data(), shared_.data());
     has_prior_ = true;
   }
 
   CommonOptions common_;
   SmootherOptions options_;
+  std::optional<FlightPrior> learned_prior_;
   prediction::FlightModel model_;
-  KPrior k_prior_;
-  MarginalPrior prior_;
+  SharedPrior<kShared> shared_prior_;
+  MarginalPrior<kShared> prior_;
+  ceres::SubsetManifold k_fixed_{kShared, {0}};  // smoother-magnus on the k >= 0 bound
   ceres::ResidualBlockId prior_id_ = nullptr;
-  std::vector<Node> nodes_;
+  std::vector<Node<kShared>> nodes_;
   std::vector<std::array<double, 6>> snapshot_;
   std::unique_ptr<ceres::Context> context_{ceres::Context::Create()};
   std::unique_ptr<ceres::Problem> problem_;
   QuadraticModelExact stop_when_exact_;
   ceres::Solver::Options solver_options_;
-  double k_ = 0.0;
+  Shared shared_{};  // k, or [k, w]
   std::size_t head_ = 0;
   int count_ = 0;
   bool has_prior_ = false;
   bool has_estimate_ = false;
-  Mat7 covariance_ = Mat7::Zero();
+  MatN covariance_ = MatN::Zero();
   double track_start_s_ = 0.0;  // the first measurement since the last reset
   int consecutive_outliers_ = 0;
 };
@@ -585,7 +719,11 @@ class FixedLagSmoother final : public Estimator {
 namespace detail {
 
 std::unique_ptr<Estimator> make_smoother(const EstimatorConfig& config) {
-  return std::make_unique<FixedLagSmoother>(config);
+  return std::make_unique<FixedLagSmoother<1>>(config);
+}
+
+std::unique_ptr<Estimator> make_smoother_magnus(const EstimatorConfig& config) {
+  return std::make_unique<FixedLagSmoother<4>>(config);
 }
 
 }  // namespace detail

@@ -74,7 +74,7 @@ struct WindowFitOptions {
   void validate() const;
 };
 
-/// smoother: fixed-lag factor graph.
+/// smoother, smoother-magnus: fixed-lag factor graph.
 struct SmootherOptions {
   /// States (one per frame) kept in the window.
   int window_states = 20;
@@ -83,6 +83,9 @@ struct SmootherOptions {
   /// Prior on the shared drag parameter k [1/m].
   double k_prior_mean = 0.12;
   double k_prior_sigma = 0.08;
+  /// smoother-magnus: prior standard deviation of each spin component (mean 0)
+  /// [rad/s], as ekf-drag-magnus's spin_sigma.
+  double spin_prior_sigma = 50.0;
   int max_iterations = 10;
   void validate() const;
 };
