@@ -132,8 +132,8 @@ def main():
     parser.add_argument("--seeds", help="tests/fuzz/seeds")
     parser.add_argument("--shared", help="the shared/ folder beside the clone")
     parser.add_argument("--out", help="corpus root in the build tree")
-    parser.add_argument("--estimators", type=int, default=9,
-                        help="estimators in the library registry (estimator_names(): 9)")
+    parser.add_argument("--estimators", type=int, default=10,
+                        help="estimators in the library registry (estimator_names(): 10)")
     parser.add_argument("--write-stream-seeds", metavar="DIR",
                         help="only write the synthetic fuzz_estimator_stream seeds to DIR "
                              "(how tests/fuzz/seeds/fuzz_estimator_stream was made)")
