@@ -632,5 +632,35 @@ TEST(SmootherMagnus, ALearnedPriorInTheVelocityFrameBecomesTheWorldFramePriorOnK
               1e-3);
 }
 
+TEST(SmootherMagnus, BothSmoothersKeepKOnItsBoundWithoutLosingFrames) {
+  // GIVEN drag-free throws (truth k = 0) and a wide k prior centred on 0, so
+  // that noise pushes about half the solves towards k < 0
+  EstimatorConfig config;
+  config.smoother.k_prior_mean = 0.0;
+  config.smoother.k_prior_sigma = 0.5;
+  for (const char* name : {"smoother", "smoother-magnus"}) {
+    int on_bound = 0;
+    for (std::uint32_t seed = 1; seed <= 5; ++seed) {
+      SyntheticTrackOptions options = sidespin_track(seed, 0.3);
+      options.truth.drag = prediction::DragModel::direct_k(0.0);
+      options.spin_world.setZero();
+      const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+      const auto smoother = make_estimator(name, config);
+      // WHEN every frame is fed
+      for (const Measurement& m : track.measurements) {
+        // THEN each is accepted, and k is never negative (re-solved on k = 0,
+        // for smoother-magnus with w still free)
+        ASSERT_TRUE(accepted(smoother->update(m).status)) << name << " seed " << seed;
+        const std::optional<Estimate> estimate = smoother->estimate();
+        if (!estimate) continue;
+        ASSERT_GE(*estimate->drag_k, 0.0) << name;
+        if (*estimate->drag_k == 0.0) ++on_bound;
+      }
+    }
+    std::cout << "[ measured ] " << name << ": " << on_bound << " estimates on k = 0\n";
+    EXPECT_GT(on_bound, 0) << name;  // the bound was exercised
+  }
+}
+
 }  // namespace
 }  // namespace intercept::estimation
