@@ -54,6 +54,7 @@ const PinnedRow kThrowCampaign2026[] = {
     {"throw", "ceres-drag", "fastest", 0.605, 0.967, 0.24441343810524377},
     {"throw", "ceres-drag-magnus", "fastest", 0.855, 0.968, 0.002239058539284821},
     {"throw", "smoother", "fastest", 0.81, 0.9410000000000001, 0.03397804350173208},
+    {"throw", "smoother-magnus", "fastest", 0.955, 0.9460000000000001, 0.017431727284740465},
     {"throw", "oracle", "fastest", 0.995, 0.928, 5.6049779948642855e-08},
 };
 

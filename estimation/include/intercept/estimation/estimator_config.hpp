@@ -84,7 +84,10 @@ struct SmootherOptions {
   double k_prior_mean = 0.12;
   double k_prior_sigma = 0.08;
   /// smoother-magnus: prior standard deviation of each spin component (mean 0)
-  /// [rad/s], as ekf-drag-magnus's spin_sigma.
+  /// [rad/s], as ekf-drag-magnus's spin_sigma. Two-fold cross-validation over
+  /// the pam-o80 tracks (odd / even files, horizon 0.15 s) of 25, 50, 100 and
+  /// 200 rad/s found no value that beats 50 on both halves at every observe
+  /// time (0.1, 0.2, 0.3 s): the medians differ by about 1 mm either way.
   double spin_prior_sigma = 50.0;
   int max_iterations = 10;
   void validate() const;
