@@ -15,7 +15,8 @@ intercept_add_module(estimation SOURCES
   src/segmentation.cpp
   src/evaluation.cpp
   src/online_evaluation.cpp
-  src/flight_prior.cpp)
+  src/flight_prior.cpp
+  src/flight_plausibility.cpp)
 target_link_libraries(intercept_estimation
   PUBLIC intercept::prediction
   PRIVATE Ceres::ceres $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)

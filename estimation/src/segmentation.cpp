@@ -43,9 +43,11 @@ struct Observation {
 // The reference model of one window: state at t_ref, Gauss-Newton fit.
 class WindowFit {
  public:
-  WindowFit(const prediction::FlightModel& model, double max_step_s, double bias_prior_sigma)
+  WindowFit(const prediction::FlightModel& model, double max_step_s, int max_steps,
+            double bias_prior_sigma)
       : model_(model),
         max_step_s_(max_step_s),
+        max_steps_(max_steps),
         bias_prior_information_(1.0 / (bias_prior_sigma * bias_prior_sigma)) {}
 
   // Starts from two observations' finite difference (first and last).
@@ -135,7 +137,9 @@ class WindowFit {
   void propagate(V3<T>& p, V3<T>& v, const V3<T>& b, double t_from, double t_to) const {
     const double span = t_to - t_from;
     if (span == 0.0) return;
-    const int steps = std::max(1, static_cast<int>(std::ceil(std::abs(span) / max_step_s_)));
+    // The count is capped in double before the conversion (a span of 1e12 s would overflow int).
+    const int steps = static_cast<int>(
+        std::clamp(std::ceil(std::abs(span) / max_step_s_), 1.0, static_cast<double>(max_steps_)));
     const double h = span / steps;
     const auto accel = [&](const V3<T>& velocity) -> V3<T> {
       return model_.acceleration(velocity) + b;
@@ -171,6 +175,7 @@ class WindowFit {
 
   const prediction::FlightModel& model_;
   double max_step_s_;
+  int max_steps_;
   double bias_prior_information_;
   Vector9 theta_ = Vector9::Zero();
   double t_ref_ = 0.0;
@@ -250,7 +255,8 @@ class Segmenter {
 
   // Grows one segment from `start`; returns where the next one may start.
   std::size_t run_segment(std::size_t start, FlightSegment& segment) {
-    WindowFit fit(model_, options_.max_step_s, options_.accel_bias_prior_sigma);
+    WindowFit fit(model_, options_.max_step_s, options_.max_propagation_steps,
+                  options_.accel_bias_prior_sigma);
     std::vector<Observation> window;
     const std::size_t begin = find_start(start, fit, window);
     if (begin >= track_.size()) return track_.size();
@@ -286,8 +292,10 @@ class Segmenter {
         accepted.push_back(j);
         window_indices.push_back(j);
         const double t_oldest_kept = observations_[j].t_s - options_.window_s;
+        const auto max_window = std::max(m, static_cast<std::size_t>(options_.max_window_samples));
         while (window_indices.size() > m &&
-               observations_[window_indices.front()].t_s < t_oldest_kept) {
+               (observations_[window_indices.front()].t_s < t_oldest_kept ||
+                window_indices.size() > max_window)) {
           window_indices.pop_front();
         }
         window.clear();
@@ -319,7 +327,8 @@ class Segmenter {
   // segment's initial fit explains them better than the current fit.
   std::size_t refine_cut(std::size_t cut, const WindowFit& old_fit,
                          std::vector<std::size_t>& accepted, std::size_t begin) {
-    WindowFit next_fit(model_, options_.max_step_s, options_.accel_bias_prior_sigma);
+    WindowFit next_fit(model_, options_.max_step_s, options_.max_propagation_steps,
+                       options_.accel_bias_prior_sigma);
     std::vector<Observation> next_window;
     if (find_start(cut, next_fit, next_window) != cut) return cut;
     const auto m = static_cast<std::size_t>(options_.min_fit_samples);
@@ -387,6 +396,14 @@ void SegmentationOptions::validate() const {
           accel_bias_prior_sigma);
   require(max_refine_samples >= 0, "max_refine_samples", ">= 0", max_refine_samples);
   require(positive(max_step_s), "max_step_s", "> 0", max_step_s);
+  require(max_propagation_steps >= 1, "max_propagation_steps", ">= 1", max_propagation_steps);
+  require(max_window_samples >= min_fit_samples, "max_window_samples", ">= min_fit_samples",
+          max_window_samples);
+  require(positive(min_median_period_s) && std::isfinite(max_median_period_s) &&
+              max_median_period_s > min_median_period_s,
+          "min_median_period_s, max_median_period_s", "0 < min < max (finite)",
+          min_median_period_s);
+  require(positive(max_p95_speed_m_s), "max_p95_speed_m_s", "> 0", max_p95_speed_m_s);
   if (!(noise_sigma_m > 0.0 || min_noise_sigma_m > 0.0 || model_sigma_m > 0.0)) {
     throw Error("segmentation: one of noise_sigma_m, min_noise_sigma_m, model_sigma_m must be > 0");
   }
@@ -418,10 +435,68 @@ std::vector<std::size_t> FlightSegment::sample_indices() const {
   return indices;
 }
 
+namespace {
+
+// The power of 1000 that brings the median period nearest 10 ms.
+double suggested_time_scale(double median_period_s) {
+  const double exponent = std::round(std::log10(0.01 / median_period_s) / 3.0) * 3.0;
+  return std::pow(10.0, exponent);
+}
+
+[[noreturn]] void fail_time_column(const Track& track, const std::string& what, double scale) {
+  std::ostringstream msg;
+  msg << (track.source.empty() ? std::string("track") : track.source) << ": " << what
+      << ": is the time column in another unit? --time-scale S multiplies it";
+  if (std::isfinite(scale) && scale > 0.0 && scale != 1.0) {
+    msg << " (try --time-scale " << scale
+        << (scale == 1e-9   ? " for nanoseconds"
+            : scale == 1e-6 ? " for microseconds"
+            : scale == 1e-3 ? " for milliseconds"
+                            : "")
+        << ")";
+  }
+  throw Error(msg.str());
+}
+
+}  // namespace
+
+void check_time_column(const Track& track, const SegmentationOptions& options) {
+  const std::size_t n = track.size();
+  if (n < 2) return;
+  std::vector<double> periods(n - 1);
+  std::vector<double> speeds(n - 1);
+  for (std::size_t i = 1; i < n; ++i) {
+    const double dt = track.samples[i].t_s - track.samples[i - 1].t_s;
+    periods[i - 1] = dt;
+    speeds[i - 1] = (track.samples[i].p_world - track.samples[i - 1].p_world).norm() / dt;
+  }
+  const auto middle = periods.begin() + static_cast<std::ptrdiff_t>(periods.size() / 2);
+  std::nth_element(periods.begin(), middle, periods.end());
+  const double median = *middle;
+  if (!(median >= options.min_median_period_s && median <= options.max_median_period_s)) {
+    std::ostringstream what;
+    what << "median sample period " << median << " s lies outside [" << options.min_median_period_s
+         << ", " << options.max_median_period_s << "] s";
+    fail_time_column(track, what.str(), suggested_time_scale(median));
+  }
+  const auto p95 = speeds.begin() + static_cast<std::ptrdiff_t>(
+                                        std::ceil(0.95 * static_cast<double>(speeds.size())) - 1);
+  std::nth_element(speeds.begin(), p95, speeds.end());
+  if (!(*p95 <= options.max_p95_speed_m_s)) {
+    std::ostringstream what;
+    what << "95th-percentile speed between consecutive samples " << *p95 << " m/s exceeds "
+         << options.max_p95_speed_m_s << " m/s (median sample period " << median
+         << " s; or are the positions not in metres?)";
+    // A time scale of a power of 10 that brings that speed to <= 10 m/s.
+    fail_time_column(track, what.str(), std::pow(10.0, std::ceil(std::log10(*p95 / 10.0))));
+  }
+}
+
 std::vector<FlightSegment> segment_free_flights(const Track& track,
                                                 const SegmentationOptions& options) {
   options.validate();
   track.validate();
+  check_time_column(track, options);
   if (track.size() < static_cast<std::size_t>(options.min_fit_samples)) return {};
   return Segmenter(track, options, default_noise(track, options)).run();
 }
@@ -475,7 +550,10 @@ SegmentStreamStats stream_free_flights(TrackReader& reader, const SegmentationOp
     }
     end_of_stream = !ahead;
     if (block.samples.empty()) break;
-    if (!noise) noise = default_noise(block, options);
+    if (!noise) {
+      check_time_column(block, options);  // the first block: the whole track up to cap samples
+      noise = default_noise(block, options);
+    }
     std::vector<FlightSegment> segments;
     if (block.size() >= static_cast<std::size_t>(options.min_fit_samples)) {
       segments = Segmenter(block, options, *noise).run();

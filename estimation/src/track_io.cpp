@@ -201,6 +201,10 @@ void Track::validate() const {
 // ---------------------------------------------------------------------------
 TrackReader::TrackReader(std::istream& in, std::string source, const ReadOptions& options)
     : in_(in), source_(std::move(source)), options_(options) {
+  if (!(std::isfinite(options_.time_scale) && options_.time_scale > 0.0)) {
+    throw Error(source_ + ": time_scale (--time-scale) must be finite and > 0, got " +
+                format_double(options_.time_scale));
+  }
   std::string header;
   if (!read_line(header)) {
     line_number_ = std::max<std::size_t>(line_number_, 1);
@@ -325,6 +329,12 @@ std::optional<TrackSample> TrackReader::next() {
       };
       TrackSample sample;
       sample.t_s = number(t_column_, "t");
+      if (options_.time_scale != 1.0) {
+        sample.t_s *= options_.time_scale;
+        if (!std::isfinite(sample.t_s)) {
+          throw RowError{"column 't': time times time_scale is not finite"};
+        }
+      }
       Eigen::Vector3d p;
       for (int a = 0; a < 3; ++a) p[a] = number(p_columns_[a], kAxisNames[a]);
       sample.p_world = to_enu(p, options_.up);

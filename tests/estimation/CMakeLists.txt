@@ -13,4 +13,5 @@ intercept_add_test_suite(intercept_estimation_tests SOURCES
   test_online_evaluation.cpp
   test_bad_input.cpp
   test_filter_robustness.cpp
+  test_flight_plausibility.cpp
   LIBS intercept_test_tracks)

@@ -30,6 +30,27 @@
 //   4. A gap longer than `max_gap_s` between samples ends the segment.
 //   5. Segments with fewer than `min_segment_samples` samples are dropped.
 //
+// Time column check (check_time_column, run by segment_free_flights and
+// stream_free_flights before any segmenting): a track whose median sample
+// period lies outside [min_median_period_s, max_median_period_s] (0.1 ms, 1 s)
+// or whose 95th-percentile speed |p_i+1 - p_i| / (t_i+1 - t_i) exceeds
+// max_p95_speed_m_s (100 m/s) is an intercept::Error naming `--time-scale S`
+// (it multiplies the time column, ReadOptions::time_scale) with the power of
+// 1000 that brings the median period nearest 10 ms (1e-9 for nanoseconds). The
+// check costs O(N log N) on the samples and runs before the segmentation, so a
+// file in the wrong unit fails at reading speed.
+//
+// Bounded work. Each sample costs at most a fit over max_window_samples
+// observations (the window is capped by samples as well as by window_s), and
+// each model propagation at most max_propagation_steps RK4 steps (beyond that
+// the step grows past max_step_s): a span of many seconds between samples
+// (max_gap_s huge) or a time column in the wrong unit cannot make the
+// segmentation run unbounded. Neither cap binds on tracks that pass the time
+// column check with the default window and a max_gap_s up to 0.5 s (a 0.15 s
+// window holds at most 1500 samples at 10 kHz; a propagation spans at most
+// (min_fit_samples - 1) max_gap_s = 2.5 s). The pam-o80 segmentations are
+// bit-for-bit those without the caps.
+//
 // Noise R_j: the track's sx, sy, sz when present, else noise_sigma_m when > 0,
 // else per-axis sigma estimated from the track (estimate_noise_sigma()).
 // Frame and units: ENU world frame, z up; SI units.
@@ -79,6 +100,15 @@ struct SegmentationOptions {
   int max_refine_samples = 2;
   /// Largest RK4 step of the reference model [s].
   double max_step_s = 0.005;
+  /// Most RK4 steps of one propagation (2.5 s at max_step_s); beyond, the step grows.
+  int max_propagation_steps = 500;
+  /// Most observations in the sliding window, whatever window_s holds.
+  int max_window_samples = 2048;
+  /// Time column check (header): range of the median sample period [s] ...
+  double min_median_period_s = 1e-4;
+  double max_median_period_s = 1.0;
+  /// ... and the largest 95th-percentile speed between consecutive samples [m/s].
+  double max_p95_speed_m_s = 100.0;
   /// Throws intercept::Error naming the first invalid field.
   void validate() const;
 };
@@ -104,8 +134,14 @@ struct FlightSegment {
   std::vector<std::size_t> sample_indices() const;
 };
 
+/// The time column check of the header; does nothing for fewer than 2 samples.
+/// Throws intercept::Error naming the track's source, the median period or the
+/// speed, and `--time-scale S` with a suggested S.
+void check_time_column(const Track& track, const SegmentationOptions& options = {});
+
 /// Splits `track` into free-flight segments (in time order). Throws
-/// intercept::Error for invalid options or a track that does not validate.
+/// intercept::Error for invalid options, a track that does not validate, or
+/// one that fails check_time_column.
 std::vector<FlightSegment> segment_free_flights(const Track& track,
                                                 const SegmentationOptions& options = {});
 
@@ -151,8 +187,9 @@ using SegmentBlockHandler =
     std::function<void(const Track& block, std::span<const FlightSegment> segments)>;
 
 /// Reads `reader` to its end, segmenting as described above. Throws
-/// intercept::Error for invalid options, for what the reader throws, and when
-/// the stream has no good row (TrackReader::require_rows).
+/// intercept::Error for invalid options, for what the reader throws, when the
+/// first block fails check_time_column (before it is segmented), and when the
+/// stream has no good row (TrackReader::require_rows).
 SegmentStreamStats stream_free_flights(TrackReader& reader, const SegmentationOptions& options,
                                        const SegmentStreamOptions& stream,
                                        const SegmentBlockHandler& on_block);

@@ -30,6 +30,11 @@
 // so the file's up axis y becomes z and its z (towards the viewer) becomes
 // -y. Sigmas are permuted the same way: (sx, sy, sz) -> (sx, sz, sy).
 // write_track always writes z-up (ENU) files.
+//
+// Time units. ReadOptions::time_scale multiplies the time column. The reader
+// does not judge the sample period; the segmentation does, before it segments
+// (check_time_column in segmentation.hpp), so every command that splits tracks
+// refuses a time column in the wrong unit.
 
 #include <cstddef>
 #include <istream>
@@ -55,6 +60,11 @@ Eigen::Vector3d to_enu(const Eigen::Vector3d& p_file, UpAxis up);
 struct ReadOptions {
   UpAxis up = UpAxis::kZ;
   bool skip_bad_rows = false;
+  /// Multiplies the time column on reading (`--time-scale S`): 1e-3 for a file in
+  /// milliseconds, 1e-9 for nanoseconds. Must be finite and > 0 (TrackReader throws
+  /// intercept::Error naming time_scale otherwise). Times are checked (strictly
+  /// increasing) after scaling.
+  double time_scale = 1.0;
 };
 
 /// What reading found. first_skipped names the first skipped row's problem.
