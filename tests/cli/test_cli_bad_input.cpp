@@ -20,6 +20,7 @@
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "intercept/detection/pcd_io.hpp"
@@ -389,6 +390,75 @@ TEST_F(CliBadInput, TenMillionRowsAreStreamedInBoundedMemory) {
   EXPECT_LT(fit.max_rss_kib, kMaxRssMib * 1024);
   EXPECT_LT(evaluate.max_rss_kib, kMaxRssMib * 1024);
 #endif
+}
+
+// Issue 16: a time column off by 1e9 either way exits 2 naming --time-scale
+// (and the factor). The check runs on the samples before any segmenting (the
+// first pass of fit, the first block of every streamed read), so its cost is
+// that of reading the file: the 1-second bound holds by construction, even
+// with --max-gap 1e12 (no timer here).
+TEST_F(CliBadInput, ATimeColumnOffByABillionEitherWayExitsTwoNamingTimeScale) {
+  for (const auto& [name, factor, suggestion] :
+       {std::tuple{"nanoseconds.csv", 1e9, "--time-scale 1e-09"},
+        std::tuple{"tiny_times.csv", 1e-9, "--time-scale 1e+09"}}) {
+    SCOPED_TRACE(name);
+    std::ostringstream text;
+    text.precision(17);
+    text << "t,x,y,z\n";
+    for (const estimation::Measurement& m : flight_) {
+      text << m.t_s * factor << "," << m.p_world.x() << "," << m.p_world.y() << "," << m.p_world.z()
+           << "\n";
+    }
+    const std::string file = write_text(name, text.str());
+    for (const char* command : {"fit", "evaluate"}) {
+      SCOPED_TRACE(command);
+      expect_error_line(run_track_command(command, file), suggestion);
+    }
+    expect_error_line(intercept_cli({"fit", file, "--max-gap", "1e12"}), suggestion);
+    expect_error_line(intercept_cli({"scenario", "replay", "--flights", file}), "--time-scale");
+    // The suggested scale reads the file as the flight it is.
+    const std::string scale = factor > 1.0 ? "1e-9" : "1e9";
+    const CommandResult fixed = intercept_cli({"fit", file, "--time-scale", scale, "--json"});
+    ASSERT_EQ(fixed.exit_code, 0) << fixed.err;
+    const nlohmann::json doc = nlohmann::json::parse(fixed.out);
+    ASSERT_EQ(doc["segments"].size(), 1u) << fixed.out;
+    EXPECT_NEAR(doc["segments"][0]["v0"][0].get<double>(),
+                testing::SyntheticTrackOptions{}.v0_world.x(), 0.2);
+    EXPECT_TRUE(doc["segments"][0]["ballistic"].get<bool>());
+  }
+  expect_error_line(intercept_cli({"fit", path("any.csv"), "--time-scale", "0"}), "--time-scale");
+  expect_error_line(intercept_cli({"fit", path("any.csv"), "--time-scale", "-1"}), "--time-scale");
+}
+
+// Issue 16: every integer option out of range exits 2 with an error line naming it
+// (CLI11 would turn --seed -1 into 2^64 - 1).
+TEST_F(CliBadInput, IntegerOptionsOutOfRangeExitTwoNamingTheOption) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"scenario", "A", "--seed", "-1"}, "--seed"},
+      {{"scenario", "A", "--seed", "1.5"}, "--seed"},
+      {{"compare", "--seed", "-1"}, "--seed"},
+      {{"compare", "--seed", "18446744073709551616"}, "--seed"},
+      {{"study", "--seed", "-1"}, "--seed"},
+      {{"compare", "--trials", "0"}, "--trials"},
+      {{"compare", "--trials", "-3"}, "--trials"},
+      {{"compare", "--trials", "2000000000"}, "--trials"},
+      {{"compare", "--trials", "99999999999"}, "--trials"},
+      {{"compare", "--jobs", "-1"}, "--jobs"},
+      {{"compare", "--jobs", "100000"}, "--jobs"},
+      {{"compare", "--shard", "-1/2"}, "--shard"},
+      {{"compare", "--shard", "2/2"}, "--shard"},
+      {{"compare", "--shard", "0/0"}, "--shard"},
+      {{"study", "--trials", "0"}, "--trials"},
+      {{"study", "--trials", "-3"}, "--trials"},
+  };
+  for (const auto& [args, flag] : cases) {
+    SCOPED_TRACE(args[0] + " " + args[args.size() - 2] + " " + args.back());
+    const CommandResult r = intercept_cli(args);
+    EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+    EXPECT_EQ(r.err.rfind("error:", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(flag), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
 }
 
 }  // namespace

@@ -154,10 +154,11 @@ TEST_F(CliTracks, SkipBadRowsReportsTheCount) {
 
 void expect_segment_keys(const nlohmann::json& segment, bool spin, std::size_t params) {
   for (const char* key : {"t_start", "t_end", "samples", "p0", "v0", "k", "spin", "rms_m",
-                          "max_residual_m", "covariance"}) {
+                          "max_residual_m", "covariance", "ballistic"}) {
     EXPECT_TRUE(segment.contains(key)) << key;
   }
-  EXPECT_EQ(segment.size(), 10u) << segment.dump();
+  // "reason" only when not ballistic
+  EXPECT_EQ(segment.size(), segment["ballistic"].get<bool>() ? 11u : 12u) << segment.dump();
   EXPECT_EQ(segment["p0"].size(), 3u);
   EXPECT_EQ(segment["v0"].size(), 3u);
   EXPECT_EQ(segment["spin"].is_array(), spin);
@@ -226,7 +227,8 @@ TEST_F(CliTracks, EvaluateJsonHasTheArchitectureKeys) {
                        "\" --estimator " + list + " --observe 0.1 --horizon 0.15 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json doc = nlohmann::json::parse(r.out);
-  EXPECT_EQ(doc.size(), 3u);
+  EXPECT_EQ(doc.size(), 4u);
+  EXPECT_EQ(doc["non_ballistic_segments"].get<int>(), 0);
   EXPECT_DOUBLE_EQ(doc["observe_s"].get<double>(), 0.1);
   EXPECT_DOUBLE_EQ(doc["horizon_s"].get<double>(), 0.15);
   ASSERT_EQ(doc["results"].size(), names.size() > 1 ? 2u : 1u);

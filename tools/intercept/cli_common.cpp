@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 #include "intercept/prediction/error.hpp"
@@ -61,11 +62,39 @@ void add_track_input_options(CLI::App* app, TrackInputArgs& args) {
       ->capture_default_str();
   app->add_flag("--skip-bad-rows", args.skip_bad_rows,
                 "Skip malformed rows (reported on stderr) instead of failing");
+  app->add_option("--time-scale", args.time_scale,
+                  "Multiplies the time column (1e-3 for milliseconds, 1e-9 for nanoseconds); a "
+                  "median sample period outside [0.1 ms, 1 s] or a 95th-percentile speed above "
+                  "100 m/s is an error")
+      ->capture_default_str();
 }
 
 void validate_track_input(const TrackInputArgs& args) {
   require_positive(args.sigma, "--sigma");
   require_positive(args.max_gap, "--max-gap");
+  require_positive(args.time_scale, "--time-scale");
+}
+
+estimation::ReadOptions make_read_options(const TrackInputArgs& args) {
+  estimation::ReadOptions options;
+  options.up = estimation::parse_up_axis(args.up);
+  options.skip_bad_rows = args.skip_bad_rows;
+  options.time_scale = args.time_scale;
+  return options;
+}
+
+CLI::Validator unsigned_integer() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        std::uint64_t value = 0;
+        const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos ||
+            result.ec != std::errc() || result.ptr != text.data() + text.size()) {
+          return "must be an integer in [0, 2^64 - 1], got '" + text + "'";
+        }
+        return "";
+      },
+      "UINT64");
 }
 
 nlohmann::json to_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }

@@ -57,11 +57,21 @@ struct TrackInputArgs {
   /// A longer time gap [s] ends a segment.
   double max_gap = estimation::SegmentationOptions{}.max_gap_s;
   bool skip_bad_rows = false;
+  /// Multiplies the time column (estimation::ReadOptions::time_scale).
+  double time_scale = 1.0;
 };
-/// Adds --up, --sigma, --max-gap and --skip-bad-rows bound to `args`.
+/// Adds --up, --sigma, --max-gap, --skip-bad-rows and --time-scale bound to `args`.
 void add_track_input_options(CLI::App* app, TrackInputArgs& args);
-/// Throws intercept::Error naming --sigma or --max-gap unless they are finite and > 0.
+/// Throws intercept::Error naming --sigma, --max-gap or --time-scale unless they are finite and
+/// > 0.
 void validate_track_input(const TrackInputArgs& args);
+/// The reader options of --up, --skip-bad-rows and --time-scale.
+estimation::ReadOptions make_read_options(const TrackInputArgs& args);
+
+/// A CLI11 check for options parsed into unsigned integers (--seed): CLI11 turns
+/// "-1" into 2^64 - 1 silently; this refuses anything but decimal digits that
+/// fit in 64 bits, so the error names the option (exit 2).
+CLI::Validator unsigned_integer();
 
 nlohmann::json to_json(const Eigen::Vector3d& v);
 nlohmann::json to_json(const Eigen::MatrixXd& m);  ///< row-major nested arrays

@@ -155,11 +155,18 @@ void print_progress(std::size_t done, std::size_t total) {
 }
 
 int run_compare(const CompareArgs& args) {
-  if (args.trials < 1) {
-    throw Error("--trials: must be >= 1, got " + std::to_string(args.trials));
+  // Upper bounds: a campaign's trial keys are held in memory (1e6 per combination is
+  // ~100 MB), and more threads than this is a typo.
+  constexpr int kMaxTrials = 1000000;
+  constexpr int kMaxJobs = 4096;
+  if (args.trials < 1 || args.trials > kMaxTrials) {
+    throw Error("--trials: must be in [1, " + std::to_string(kMaxTrials) + "], got " +
+                std::to_string(args.trials));
   }
-  if (args.jobs < 0)
-    throw Error("--jobs: must be >= 0 (0: all cores), got " + std::to_string(args.jobs));
+  if (args.jobs < 0 || args.jobs > kMaxJobs) {
+    throw Error("--jobs: must be in [0, " + std::to_string(kMaxJobs) + "] (0: all cores), got " +
+                std::to_string(args.jobs));
+  }
   sim::CampaignSpec spec;
   spec.scenarios =
       split_names(args.scenarios, "--scenarios", sim::scenario_names(!args.flights.empty()));
@@ -311,7 +318,9 @@ Command add_compare_command(CLI::App& root) {
   app->add_option("--planners", args->planners,
                   "Comma-separated planners (default: each scenario's own)");
   app->add_option("--trials", args->trials, "Trials per combination")->capture_default_str();
-  app->add_option("--seed", args->seed, "Campaign seed")->capture_default_str();
+  app->add_option("--seed", args->seed, "Campaign seed")
+      ->check(unsigned_integer())
+      ->capture_default_str();
   app->add_option("--jobs", args->jobs, "Threads (0: all cores); results do not depend on it")
       ->capture_default_str();
   app->add_option("--shard", args->shard,

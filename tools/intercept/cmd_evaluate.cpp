@@ -15,6 +15,7 @@
 #include "cli_common.hpp"
 #include "intercept/estimation/estimator_registry.hpp"
 #include "intercept/estimation/evaluation.hpp"
+#include "intercept/estimation/flight_plausibility.hpp"
 #include "intercept/estimation/online_evaluation.hpp"
 #include "intercept/estimation/segmentation.hpp"
 #include "intercept/estimation/track_io.hpp"
@@ -88,9 +89,7 @@ int run_evaluate_online(const EvaluateArgs& args) {
   options.keep_records = true;  // for the comparison on common updates, dropped per track
   estimation::SegmentationOptions segmentation;
   segmentation.max_gap_s = args.max_gap;
-  estimation::ReadOptions read_options;
-  read_options.up = estimation::parse_up_axis(args.up);
-  read_options.skip_bad_rows = args.skip_bad_rows;
+  const estimation::ReadOptions read_options = make_read_options(args);
 
   std::vector<std::unique_ptr<estimation::Estimator>> estimators;
   for (const std::string& name : names) {
@@ -209,9 +208,7 @@ int run_evaluate(const EvaluateArgs& args) {
   options.default_sigma_m = args.sigma;
   estimation::SegmentationOptions segmentation;
   segmentation.max_gap_s = args.max_gap;
-  estimation::ReadOptions read_options;
-  read_options.up = estimation::parse_up_axis(args.up);
-  read_options.skip_bad_rows = args.skip_bad_rows;
+  const estimation::ReadOptions read_options = make_read_options(args);
 
   // Tracks are streamed block by block (segmentation.hpp, "Streaming"): each
   // block's cases go through every estimator at once and only the per-case
@@ -225,6 +222,7 @@ int run_evaluate(const EvaluateArgs& args) {
   }
   estimation::CaseSkips skips;
   std::size_t segment_count = 0;
+  std::size_t non_ballistic = 0;  // segments left out: not a free flight (flight_plausibility.hpp)
   std::size_t case_count = 0;
   for (const std::string& path : args.tracks) {
     std::ifstream in(path);
@@ -235,8 +233,12 @@ int run_evaluate(const EvaluateArgs& args) {
     const auto evaluate_block = [&](const estimation::Track& block,
                                     std::span<const estimation::FlightSegment> segments) {
       segment_count += segments.size();
+      std::size_t rejected = 0;
+      const std::vector<estimation::FlightSegment> flights =
+          estimation::ballistic_segments(block, segments, args.sigma, &rejected);
+      non_ballistic += rejected;
       const std::vector<estimation::EvaluationCase> cases =
-          estimation::make_evaluation_cases(block, segments, options, &skips);
+          estimation::make_evaluation_cases(block, flights, options, &skips);
       case_count += cases.size();
       if (cases.empty()) return;
       for (std::size_t e = 0; e < names.size(); ++e) {
@@ -273,13 +275,14 @@ int run_evaluate(const EvaluateArgs& args) {
   nlohmann::json out;
   out["observe_s"] = args.observe;
   out["horizon_s"] = args.horizon;
+  out["non_ballistic_segments"] = non_ballistic;
   out["results"] = nlohmann::json::array();
   if (!args.json) {
     std::printf(
-        "evaluate: %zu track(s), %zu free-flight segments, %zu long enough (observe %g s, "
-        "horizon %g s; %zu skipped: no sample within half a frame of the target, %zu: too few "
-        "observed)\n",
-        args.tracks.size(), segment_count, case_count, args.observe, args.horizon,
+        "evaluate: %zu track(s), %zu free-flight segments (%zu left out: not ballistic), %zu long "
+        "enough (observe %g s, horizon %g s; %zu skipped: no sample within half a frame of the "
+        "target, %zu: too few observed)\n",
+        args.tracks.size(), segment_count, non_ballistic, case_count, args.observe, args.horizon,
         skips.no_sample_near_target, skips.too_few_observed);
     std::printf("%-20s %9s %15s %12s %12s %17s\n", "estimator", "segments", "median_error_m",
                 "p90_error_m", "median_nees", "mean_update_us");
@@ -310,7 +313,9 @@ Command add_evaluate_command(CLI::App& root) {
       "evaluate",
       "Compare estimators on recorded tracks: per free-flight segment, observe the first "
       "--observe seconds, predict --horizon seconds further, compare with the measured sample "
-      "nearest that time");
+      "nearest that time. Segments that are not free flights (flight_plausibility.hpp: a drag + "
+      "Magnus fit that does not explain them at the noise level or needs unphysical parameters) "
+      "are left out and counted (non_ballistic_segments)");
   app->add_option("tracks", args->tracks, "Track files (CSV: t,x,y,z[,sx,sy,sz])")
       ->required()
       ->type_name("TRACK.csv...");

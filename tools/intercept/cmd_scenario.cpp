@@ -115,7 +115,8 @@ Command add_scenario_command(CLI::App& root) {
   app->add_option("name", args->name, "Scenario name (intercept list scenarios)")->required();
   app->add_option("--estimator", args->estimator, "Estimator (intercept list estimators)");
   app->add_option("--planner", args->planner, "Planner (intercept list planners)");
-  app->add_option("--seed", args->seed, "Seed of the scenario's jitter and sensor noise");
+  app->add_option("--seed", args->seed, "Seed of the scenario's jitter and sensor noise")
+      ->check(unsigned_integer());
   app->add_option("--mode", args->mode,
                   "Camera: rendered (640x480 clouds, detection) or measurement (no pixels)");
   app->add_option("--world", args->world,

@@ -551,6 +551,7 @@ Command add_study_command(CLI::App& root) {
       ->capture_default_str();
   app->add_option("--trials", args->trials, "Number of throws")->capture_default_str();
   app->add_option("--seed", args->seed, "Campaign seed (trial i: trial_seed(seed, throw, i))")
+      ->check(unsigned_integer())
       ->capture_default_str();
   app->add_option("--horizons", args->horizons,
                   "Prediction horizons [s], comma-separated, each in (0, 3]")
