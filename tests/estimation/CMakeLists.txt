@@ -14,4 +14,5 @@ intercept_add_test_suite(intercept_estimation_tests SOURCES
   test_bad_input.cpp
   test_filter_robustness.cpp
   test_flight_recovery.cpp
+  test_flight_plausibility.cpp
   LIBS intercept_test_tracks)
