@@ -48,8 +48,9 @@
 // Rejections (state untouched): non-finite t, p or R, or R not symmetric
 // positive definite (kNotFinite); a time not after the newest state (kStale).
 // Gate: the new position against the newest state propagated to its time,
-// S = F_p P F_p^T + Q_pp + R, NIS solved by LDLT. After kMaxConsecutiveOutliers
-// rejections in a row the next measurement is let through (no lock-out).
+// S = F_p P F_p^T + Q_pp + R, NIS solved by LDLT. A run of rejections that agree
+// with each other restarts the flight from them (flight_recovery.hpp, the
+// mechanism the registry wraps every estimator in).
 // A solve that does not converge within max_iterations (Ceres NO_CONVERGENCE:
 // the fixed iteration budget is the real-time contract), fails (FAILURE), or
 // gives a non-finite result, a singular information matrix or a covariance that
@@ -87,7 +88,6 @@ using CeresJacobian =
     Eigen::Matrix<double, Rows, Cols, Cols == 1 ? Eigen::ColMajor : Eigen::RowMajor>;
 
 constexpr double kMaxSubstep = 0.005;  // RK4 sub-step of the dynamics factors [s]
-constexpr int kMaxConsecutiveOutliers = 5;
 
 // Stops Levenberg-Marquardt once a successful, essentially undamped step
 // (mu = 1 / radius <= 1e-3 on the Jacobi-scaled system) decreased the cost by
@@ -324,6 +324,13 @@ class FixedLagSmoother final : public Estimator {
     reset();
   }
 
+  UpdateResult update_without_gate(const Measurement& measurement) override {
+    gate_open_ = true;
+    const UpdateResult result = update(measurement);
+    gate_open_ = false;
+    return result;
+  }
+
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
     result.gate = common_.gate_chi2;
@@ -350,7 +357,6 @@ class FixedLagSmoother final : public Estimator {
       }
       first.measurement_id =
           problem_->AddResidualBlock(&first.measurement, nullptr, first.x.data());
-      consecutive_outliers_ = 0;
       result.status = restarted ? UpdateStatus::kReset : UpdateStatus::kInitializing;
       return result;
     }
@@ -359,8 +365,7 @@ class FixedLagSmoother final : public Estimator {
     detail::FlightState predicted;
     const bool have_prediction = predict_newest(m, measurement.R, predicted, result);
     if (has_estimate_ && have_prediction && !(result.innovation_nis <= common_.gate_chi2) &&
-        consecutive_outliers_ < kMaxConsecutiveOutliers) {
-      ++consecutive_outliers_;
+        !gate_open_) {
       result.status = UpdateStatus::kOutlier;
       return result;
     }
@@ -432,7 +437,6 @@ class FixedLagSmoother final : public Estimator {
     if (marginalise) marginalise_oldest(prior_H, prior_g);
     covariance_ = covariance;
     has_estimate_ = true;
-    consecutive_outliers_ = 0;
     result.status = restarted ? UpdateStatus::kReset : UpdateStatus::kAccepted;
     return result;
   }
@@ -468,7 +472,6 @@ class FixedLagSmoother final : public Estimator {
     count_ = 0;
     has_prior_ = false;
     has_estimate_ = false;
-    consecutive_outliers_ = 0;
   }
 
   std::string name() const override { return kWithSpin ? "smoother-magnus" : "smoother"; }
@@ -710,8 +713,9 @@ class FixedLagSmoother final : public Estimator {
   bool has_prior_ = false;
   bool has_estimate_ = false;
   MatN covariance_ = MatN::Zero();
-  double track_start_s_ = 0.0;  // the first measurement since the last reset
-  int consecutive_outliers_ = 0;
+  double track_start_s_ = 0.0;
+  bool gate_open_ =
+      false;  // update_without_gate() in progress  // the first measurement since the last reset
 };
 
 }  // namespace

@@ -268,6 +268,37 @@ UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run)
   return result;
 }
 
+UpdateResult RecoveringEstimator::restart_on_run(std::span<const Measurement> run) {
+  // The flight's latest accepted samples within young_span_s before the run.
+  const double t_from = run.front().t_s - options_.young_span_s;
+  const std::size_t room = kCapacity - run.size();
+  const auto flight = flight_.newest(std::min(flight_.size(), room), combined_);
+  std::size_t first = 0;
+  while (first < flight.size() && flight[first].t_s < t_from) ++first;
+  const std::size_t kept = flight.size() - first;
+  if (kept >= 3) {
+    std::copy(flight.begin() + static_cast<std::ptrdiff_t>(first), flight.end(), combined_.begin());
+    std::copy(run.begin(), run.end(), combined_.begin() + static_cast<std::ptrdiff_t>(kept));
+    const std::span<const Measurement> combined(combined_.data(), kept + run.size());
+    // One arc with the flight's latest samples: the estimator was overconfident,
+    // not facing a new flight; let the run through its gate.
+    if (is_one_free_flight(combined, model_, options_)) {
+      UpdateResult result;
+      std::copy(run.begin(), run.end(), replay_.begin());
+      for (std::size_t i = 0; i < run.size(); ++i) {
+        result = inner_->update_without_gate(replay_[i]);
+        if (accepted(result.status)) {
+          flight_.push(replay_[i]);
+          ++flight_count_;
+        }
+      }
+      rejected_.clear();
+      return result;
+    }
+  }
+  return restart_from(run);
+}
+
 UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
   UpdateResult result = inner_->update(measurement);
   if (!options_.enabled) return result;
@@ -284,7 +315,7 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
       rejected_.push(measurement);
       if (rejected_.size() >= confirm) {
         const auto run = rejected_.newest(confirm, scratch_);
-        if (is_one_free_flight(run, model_, options_)) return restart_from(run);
+        if (is_one_free_flight(run, model_, options_)) return restart_on_run(run);
       }
       return result;
     }

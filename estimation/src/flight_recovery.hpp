@@ -22,7 +22,11 @@
 //      estimator could not process says nothing of the flight); once the
 //      newest confirm_samples of them pass the
 //      arc test, the estimator is reset and fed those samples (a bounce, a hit,
-//      a release the gate refused). Estimators without a gate (paper-queue,
+//      a release the gate refused). When the run and the flight's accepted
+//      samples of the last young_span_s are one arc together, the estimator
+//      was overconfident rather than facing a new flight: the run is let
+//      through its gate (Estimator::update_without_gate; the same flight
+//      continues). Estimators without a gate (paper-queue,
 //      which leaves UpdateResult::gate NaN) have their accepted samples tested
 //      instead: a sample that fails the arc test with the flight's last
 //      monitor_samples samples counts as rejected for this rule.
@@ -77,6 +81,9 @@ class RecoveringEstimator final : public Estimator {
   UpdateResult update(const Measurement& measurement) override;
   std::optional<Estimate> estimate() const override { return inner_->estimate(); }
   void reset() override;
+  UpdateResult update_without_gate(const Measurement& measurement) override {
+    return inner_->update_without_gate(measurement);
+  }
   std::string name() const override { return inner_->name(); }
   bool is_filter() const override { return inner_->is_filter(); }
 
@@ -98,6 +105,7 @@ class RecoveringEstimator final : public Estimator {
   };
 
   UpdateResult restart_from(std::span<const Measurement> run);
+  UpdateResult restart_on_run(std::span<const Measurement> run);
   void start_flight(const Measurement& m);
 
   std::unique_ptr<Estimator> inner_;
@@ -109,6 +117,7 @@ class RecoveringEstimator final : public Estimator {
   double flight_start_s_ = 0.0;
   std::array<Measurement, kCapacity> scratch_;
   std::array<Measurement, kCapacity> replay_;
+  std::array<Measurement, kCapacity> combined_;
 };
 
 }  // namespace intercept::estimation::detail

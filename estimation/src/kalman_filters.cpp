@@ -247,6 +247,13 @@ class KalmanFilterEstimator final : public Estimator {
         accel_noise_psd_(config.kalman.accel_noise_psd),
         initial_velocity_sigma_(config.kalman.initial_velocity_sigma) {}
 
+  UpdateResult update_without_gate(const Measurement& measurement) override {
+    gate_open_ = true;
+    const UpdateResult result = update(measurement);
+    gate_open_ = false;
+    return result;
+  }
+
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
     if (const auto settled =
@@ -346,7 +353,7 @@ class KalmanFilterEstimator final : public Estimator {
       result.status = UpdateStatus::kNumericalFailure;
       return;
     }
-    if (result.innovation_nis > gate_chi2_) {
+    if (result.innovation_nis > gate_chi2_ && !gate_open_) {
       result.status = UpdateStatus::kOutlier;
       return;
     }
@@ -381,6 +388,7 @@ class KalmanFilterEstimator final : public Estimator {
   double initial_velocity_sigma_;
 
   detail::MeasurementClock clock_;
+  bool gate_open_ = false;  // update_without_gate() in progress
   bool initialised_ = false;
   Measurement first_;
   State x_ = State::Zero();

@@ -99,6 +99,13 @@ class UkfDragEstimator final : public Estimator {
     w_i_ = 1.0 / (2.0 * spread);
   }
 
+  UpdateResult update_without_gate(const Measurement& measurement) override {
+    gate_open_ = true;
+    const UpdateResult result = update(measurement);
+    gate_open_ = false;
+    return result;
+  }
+
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
     if (const auto settled =
@@ -246,7 +253,7 @@ class UkfDragEstimator final : public Estimator {
       result.status = UpdateStatus::kNumericalFailure;
       return;
     }
-    if (result.innovation_nis > gate_chi2_) {
+    if (result.innovation_nis > gate_chi2_ && !gate_open_) {
       result.status = UpdateStatus::kOutlier;
       return;
     }
@@ -294,6 +301,7 @@ class UkfDragEstimator final : public Estimator {
 
   detail::MeasurementClock clock_;
   bool initialised_ = false;
+  bool gate_open_ = false;  // update_without_gate() in progress
   Measurement first_;
   State x_ = State::Zero();
   Factor S_ = Factor::Zero();

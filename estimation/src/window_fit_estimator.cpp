@@ -7,9 +7,9 @@
 //   2. gate: the innovation of the new position against the previous solution
 //      propagated to its time, NIS = r^T S^-1 r with S = J P J^T + R (J the
 //      position rows of the propagation Jacobian, LDLT solve), against gate_chi2
-//      (kOutlier). After kMaxConsecutiveOutliers rejections in a row the next
-//      measurement is let through (the Huber loss bounds its pull), so a model
-//      mismatch cannot lock the estimator out;
+//      (kOutlier). A run of rejections that agree with each other restarts the
+//      flight from them: the shared recovery mechanism (flight_recovery.hpp)
+//      the registry wraps every estimator in;
 //   3. fit the window (window_s, max_frames) warm-started from the previous
 //      solution propagated to the new time (a polynomial guess the first time);
 //   4. a fit that does not converge, is not finite or has no covariance leaves
@@ -38,7 +38,6 @@
 namespace intercept::estimation {
 namespace {
 
-constexpr int kMaxConsecutiveOutliers = 5;
 constexpr std::size_t kBufferReserve = 1024;
 
 class WindowFitEstimator final : public Estimator {
@@ -64,6 +63,13 @@ class WindowFitEstimator final : public Estimator {
 
   WindowFitEstimator(const WindowFitEstimator&) = delete;  // settings_.prior points into it
   WindowFitEstimator& operator=(const WindowFitEstimator&) = delete;
+
+  UpdateResult update_without_gate(const Measurement& measurement) override {
+    gate_open_ = true;
+    const UpdateResult result = update(measurement);
+    gate_open_ = false;
+    return result;
+  }
 
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
@@ -97,9 +103,7 @@ class WindowFitEstimator final : public Estimator {
         if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
           result.innovation_nis = innovation.dot(ldlt.solve(innovation));
         }
-        if (!(result.innovation_nis <= common_.gate_chi2) &&
-            consecutive_outliers_ < kMaxConsecutiveOutliers) {
-          ++consecutive_outliers_;
+        if (!(result.innovation_nis <= common_.gate_chi2) && !gate_open_) {
           result.status = UpdateStatus::kOutlier;
           return result;
         }
@@ -154,7 +158,6 @@ class WindowFitEstimator final : public Estimator {
     solution_.reset();
     has_last_ = false;
     last_t_ = 0.0;
-    consecutive_outliers_ = 0;
   }
 
   std::string name() const override { return fit_spin_ ? "ceres-drag-magnus" : "ceres-drag"; }
@@ -163,7 +166,6 @@ class WindowFitEstimator final : public Estimator {
   void accept(double t) {
     has_last_ = true;
     last_t_ = t;
-    consecutive_outliers_ = 0;
   }
 
   // The unmodelled-acceleration bias of the header over a window of span T.
@@ -220,8 +222,9 @@ class WindowFitEstimator final : public Estimator {
   detail::FitSolution candidate_;
   bool has_last_ = false;
   double last_t_ = 0.0;
-  double solution_start_s_ = 0.0;  // the first measurement of the solution's window
-  int consecutive_outliers_ = 0;
+  double solution_start_s_ = 0.0;
+  bool gate_open_ = false;  // update_without_gate() in progress  // the first measurement of the
+                            // solution's window
 };
 
 }  // namespace

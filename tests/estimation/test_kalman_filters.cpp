@@ -369,7 +369,11 @@ class FilterLongRun : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(FilterLongRun, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
   const std::string name = GetParam();
-  const EstimatorConfig config;
+  // The truth below carries the filters' white acceleration noise: not a smooth
+  // free flight, so the shared recovery (which would restart on it) is off;
+  // this is the filter's own recursion.
+  EstimatorConfig config;
+  config.common.recovery.enabled = false;
   // GIVEN 1e5 + 1 samples of one gap-free flight
   SyntheticTrackOptions options;
   options.truth = own_truth_model(name);

@@ -237,9 +237,11 @@ TEST(Smoother, GapRestartsTheTrack) {
   EXPECT_DOUBLE_EQ(smoother->estimate()->t_s, next.t_s);
 }
 
-TEST(Smoother, NumericalFailureKeepsThePreviousEstimate) {
-  // GIVEN a smoother with a good estimate
+TEST(Smoother, AbsurdMeasurementsAreOutliersAndKeepThePreviousEstimate) {
+  // GIVEN a smoother with a good estimate (the shared recovery off: this is the
+  // smoother's own gate)
   EstimatorConfig config;
+  config.common.recovery.enabled = false;
   const testing::SyntheticTrack track =
       testing::make_synthetic_track(own_model_track(config, 0.12, 13));
   const std::span<const Measurement> all(track.measurements);
@@ -257,10 +259,8 @@ TEST(Smoother, NumericalFailureKeepsThePreviousEstimate) {
     ASSERT_TRUE(smoother->estimate().has_value());
     expect_same_estimate(*smoother->estimate(), *before);
   }
-  // AND they are outliers until the lock-out guard lets one through, whose
-  // solve then fails and is rolled back (kNumericalFailure)
-  EXPECT_EQ(statuses.front(), UpdateStatus::kOutlier);
-  EXPECT_EQ(statuses.back(), UpdateStatus::kNumericalFailure);
+  // AND the gate rejects every one of them (their NIS overflows: never a solve)
+  for (const UpdateStatus status : statuses) EXPECT_EQ(status, UpdateStatus::kOutlier);
   // AND a good measurement is accepted again
   EXPECT_EQ(smoother->update(all[22]).status, UpdateStatus::kAccepted);
   EXPECT_GT(smoother->estimate()->t_s, before->t_s);
@@ -269,7 +269,10 @@ TEST(Smoother, NumericalFailureKeepsThePreviousEstimate) {
 TEST(Smoother, ASolveThatRunsOutOfItsIterationBudgetIsRolledBack) {
   // GIVEN two smoothers on the same 15 frames, one with the default budget of
   // 10 Levenberg-Marquardt iterations and one with a single iteration
+  // (the gate opened and the shared recovery off, so the jumped frames reach the solver)
   EstimatorConfig config;
+  config.common.gate_chi2 = 1e12;
+  config.common.recovery.enabled = false;
   EstimatorConfig one_iteration = config;
   one_iteration.smoother.max_iterations = 1;
   const testing::SyntheticTrack track =
@@ -281,8 +284,8 @@ TEST(Smoother, ASolveThatRunsOutOfItsIterationBudgetIsRolledBack) {
   run(*tight, all.first(15));
   const std::optional<Estimate> before = tight->estimate();
   ASSERT_TRUE(before.has_value());
-  // WHEN frames 1 m off the track arrive until the lock-out guard lets one
-  // through (the drag factors make that solve strongly nonlinear)
+  // WHEN a frame 1 m off the track arrives (the drag factors make that solve
+  // strongly nonlinear)
   UpdateStatus roomy_status = UpdateStatus::kOutlier;
   UpdateStatus tight_status = UpdateStatus::kOutlier;
   std::size_t i = 15;
@@ -292,7 +295,7 @@ TEST(Smoother, ASolveThatRunsOutOfItsIterationBudgetIsRolledBack) {
     roomy_status = roomy->update(jumped).status;
     tight_status = tight->update(jumped).status;
   }
-  // THEN with ten iterations the let-through solve converges and is taken
+  // THEN with ten iterations the solve converges and is taken
   EXPECT_EQ(roomy_status, UpdateStatus::kAccepted);
   // AND with one it stops unconverged (Ceres NO_CONVERGENCE) and is rolled
   // back: kNumericalFailure, the estimate exactly the previous one
@@ -564,15 +567,18 @@ TEST(SmootherMagnus, RejectedUpdatesLeaveTheEstimateUnchanged) {
   }
 }
 
-TEST(SmootherMagnus, NumericalFailureAndGapRestartAsTheSmoother) {
-  // GIVEN smoother-magnus with a good estimate
+TEST(SmootherMagnus, AbsurdMeasurementsAndGapRestartAsTheSmoother) {
+  // GIVEN smoother-magnus with a good estimate (the shared recovery off: the
+  // smoother's own gate and gap rule)
   const testing::SyntheticTrack track = testing::make_synthetic_track(sidespin_track(13, 0.3));
   const std::span<const Measurement> all(track.measurements);
-  const auto smoother = make_estimator("smoother-magnus");
+  EstimatorConfig config;
+  config.common.recovery.enabled = false;
+  const auto smoother = make_estimator("smoother-magnus", config);
   run(*smoother, all.first(15));
   const std::optional<Estimate> before = smoother->estimate();
   ASSERT_TRUE(before.has_value());
-  // WHEN absurd measurements (1e154 m) arrive until the lock-out guard lets one through
+  // WHEN absurd measurements (1e154 m) arrive
   std::vector<UpdateStatus> statuses;
   for (std::size_t i = 15; i < 22; ++i) {
     Measurement poisoned = all[i];
@@ -582,8 +588,8 @@ TEST(SmootherMagnus, NumericalFailureAndGapRestartAsTheSmoother) {
     ASSERT_TRUE(smoother->estimate().has_value());
     expect_same_spin_estimate(*smoother->estimate(), *before);
   }
-  EXPECT_EQ(statuses.front(), UpdateStatus::kOutlier);
-  EXPECT_EQ(statuses.back(), UpdateStatus::kNumericalFailure);
+  // AND the gate rejects every one (their NIS overflows: never a solve)
+  for (const UpdateStatus status : statuses) EXPECT_EQ(status, UpdateStatus::kOutlier);
   // AND a good one is accepted again
   EXPECT_EQ(smoother->update(all[22]).status, UpdateStatus::kAccepted);
   // AND after a gap longer than gap_reset_s the track restarts from the late frame

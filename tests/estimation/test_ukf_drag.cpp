@@ -55,7 +55,10 @@ TEST(UkfDrag, AverageNeesInsideTheChiSquareBand) {
 
 TEST(UkfDrag, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
   // GIVEN 1e5 + 1 samples of one gap-free 500 s flight of the filter's own model
-  const EstimatorConfig config;
+  // (white acceleration noise: not a smooth free flight, so the shared recovery,
+  // which would restart on it, is off; this is the filter's own recursion)
+  EstimatorConfig config;
+  config.common.recovery.enabled = false;
   SyntheticTrackOptions options = own_model_track(config);
   options.duration_s = 500.0;
   options.truth_dt_s = 1e-3;

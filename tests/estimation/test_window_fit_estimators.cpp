@@ -313,11 +313,14 @@ TEST(CeresDrag, NonConvergenceIsReportedAndNoEstimateIsMadeUp) {
   EXPECT_GT(failures, 10);
 }
 
-TEST(CeresDrag, PoisonedMeasurementsFailNumericallyAndKeepThePreviousEstimate) {
-  // GIVEN ceres-drag-magnus with a good estimate after 30 frames
+TEST(CeresDrag, PoisonedMeasurementsAreOutliersAndKeepThePreviousEstimate) {
+  // GIVEN ceres-drag-magnus with a good estimate after 30 frames (the shared
+  // recovery off: this is the fit's own gate)
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(9, 0.3));
   const std::span<const Measurement> all(track.measurements);
-  const auto estimator = make_estimator("ceres-drag-magnus");
+  EstimatorConfig config;
+  config.common.recovery.enabled = false;
+  const auto estimator = make_estimator("ceres-drag-magnus", config);
   run(*estimator, all.first(30));
   const std::optional<Estimate> before = estimator->estimate();
   ASSERT_TRUE(before.has_value());
@@ -334,14 +337,8 @@ TEST(CeresDrag, PoisonedMeasurementsFailNumericallyAndKeepThePreviousEstimate) {
     expect_same_estimate(*now, *before);
     EXPECT_TRUE(now->p_world.allFinite() && now->covariance.allFinite());
   }
-  // AND the gate rejects them as outliers until its lock-out guard lets one
-  // through, whose fit then fails numerically (reported, not swallowed)
-  EXPECT_EQ(statuses.front(), UpdateStatus::kOutlier);
-  EXPECT_NE(std::find(statuses.begin(), statuses.end(), UpdateStatus::kNumericalFailure),
-            statuses.end());
-  for (UpdateStatus s : statuses) {
-    EXPECT_TRUE(s == UpdateStatus::kOutlier || s == UpdateStatus::kNumericalFailure);
-  }
+  // AND the gate rejects every one of them (never a fit on them)
+  for (UpdateStatus s : statuses) EXPECT_EQ(s, UpdateStatus::kOutlier);
   // AND good measurements are taken in again afterwards
   EXPECT_EQ(estimator->update(all[38]).status, UpdateStatus::kAccepted);
   EXPECT_GT(estimator->estimate()->t_s, before->t_s);
@@ -420,7 +417,10 @@ TEST(CeresDrag, WithoutAPriorTheEstimatesAreBitForBitThoseBeforeTheScaling) {
     SyntheticTrackOptions options = brisk_throw(9, 0.25);
     if (name == "ceres-drag-magnus") options.spin_world = 60.0 * side_axis(options.v0_world);
     const testing::SyntheticTrack track = testing::make_synthetic_track(options);
-    const auto estimator = make_estimator(name);
+    // main's defaults of the time (085ab2b): the first fit at 4 measurements
+    EstimatorConfig config;
+    config.window_fit.min_measurements = 4;
+    const auto estimator = make_estimator(name, config);
     int outliers = 0;
     for (const Measurement& m : track.measurements) {
       if (estimator->update(m).status == UpdateStatus::kOutlier) ++outliers;

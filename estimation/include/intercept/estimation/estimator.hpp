@@ -20,6 +20,13 @@ class Estimator {
  public:
   virtual ~Estimator() = default;
   virtual UpdateResult update(const Measurement& measurement) = 0;
+  /// update() with the outlier gate skipped: the let-through the shared
+  /// recovery uses for a run of rejected samples that agree with the flight
+  /// (the estimator was overconfident). Every other check stays. Estimators
+  /// without a gate: update().
+  virtual UpdateResult update_without_gate(const Measurement& measurement) {
+    return update(measurement);
+  }
   /// The current estimate at the time of the last accepted measurement, or
   /// nullopt while initialising.
   virtual std::optional<Estimate> estimate() const = 0;

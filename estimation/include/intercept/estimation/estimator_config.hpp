@@ -88,7 +88,7 @@ struct WindowFitOptions {
   /// Hard cap on the frames in the window (oldest dropped first); 0 = no cap.
   int max_frames = 0;
   /// Fewest measurements before the first fit.
-  int min_measurements = 4;
+  int min_measurements = 3;
   /// Huber loss scale in units of the measurement standard deviation.
   double huber_scale_sigma = 3.0;
   /// Gaussian priors on k [1/m] and on each spin component [rad/s].
