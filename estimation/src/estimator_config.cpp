@@ -53,6 +53,8 @@ void PaperQueueOptions::validate() const {
 
 void KalmanOptions::validate() const {
   require(non_negative(accel_noise_psd), "kalman", "accel_noise_psd", ">= 0", accel_noise_psd);
+  require(non_negative(spin_accel_noise_psd), "kalman", "spin_accel_noise_psd", ">= 0",
+          spin_accel_noise_psd);
   require(positive(initial_velocity_sigma), "kalman", "initial_velocity_sigma", "> 0",
           initial_velocity_sigma);
   require(non_negative(k_initial), "kalman", "k_initial", ">= 0", k_initial);
@@ -84,6 +86,8 @@ void WindowFitOptions::validate() const {
 void SmootherOptions::validate() const {
   require(window_states >= 2, "smoother", "window_states", ">= 2", window_states);
   require(positive(accel_noise_psd), "smoother", "accel_noise_psd", "> 0", accel_noise_psd);
+  require(positive(spin_accel_noise_psd), "smoother", "spin_accel_noise_psd", "> 0",
+          spin_accel_noise_psd);
   require(non_negative(k_prior_mean), "smoother", "k_prior_mean", ">= 0", k_prior_mean);
   require(positive(k_prior_sigma), "smoother", "k_prior_sigma", "> 0", k_prior_sigma);
   require(positive(spin_prior_sigma), "smoother", "spin_prior_sigma", "> 0", spin_prior_sigma);

@@ -310,6 +310,8 @@ class FixedLagSmoother final : public Estimator {
   explicit FixedLagSmoother(const EstimatorConfig& config)
       : common_(config.common),
         options_(config.smoother),
+        accel_noise_psd_(kWithSpin ? config.smoother.spin_accel_noise_psd
+                                   : config.smoother.accel_noise_psd),
         learned_prior_(config.prior),
         model_(model_options(config.common.model)),
         nodes_(static_cast<std::size_t>(config.smoother.window_states) + 1),
@@ -391,7 +393,7 @@ class FixedLagSmoother final : public Estimator {
         added.x[3 + i] = have_prediction ? predicted.v_world[i] : previous.x[3 + i];
       }
     }
-    added.incoming.set(&model_, dt, options_.accel_noise_psd);
+    added.incoming.set(&model_, dt, accel_noise_psd_);
     added.measurement_id = problem_->AddResidualBlock(&added.measurement, nullptr, added.x.data());
     added.incoming_id = problem_->AddResidualBlock(&added.incoming, nullptr, previous.x.data(),
                                                    added.x.data(), shared_.data());
@@ -565,7 +567,7 @@ class FixedLagSmoother final : public Estimator {
     const double dt = m.t_s - n.t_s;
     const Eigen::Matrix<double, 3, kN> F_p = F.topRows<3>();
     const Eigen::Matrix3d Q_pp =
-        Eigen::Matrix3d::Identity() * (options_.accel_noise_psd * dt * dt * dt / 3.0);
+        Eigen::Matrix3d::Identity() * (accel_noise_psd_ * dt * dt * dt / 3.0);
     const Eigen::Matrix3d S = F_p * covariance_ * F_p.transpose() + Q_pp + R;
     const Eigen::Vector3d innovation = m.p_world - predicted.p_world;
     const Eigen::LDLT<Eigen::Matrix3d> ldlt(0.5 * (S + S.transpose()));
@@ -695,6 +697,7 @@ class FixedLagSmoother final : public Estimator {
 
   CommonOptions common_;
   SmootherOptions options_;
+  double accel_noise_psd_;  // accel_noise_psd, or spin_accel_noise_psd for smoother-magnus
   std::optional<FlightPrior> learned_prior_;
   prediction::FlightModel model_;
   SharedPrior<kShared> shared_prior_;

@@ -249,7 +249,7 @@ void RecoveringEstimator::start_flight(const Measurement& m) {
 
 UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run) {
   // `run` may alias scratch_; replay from a copy that nothing below overwrites.
-  std::copy(run.begin(), run.end(), replay_.begin());
+  if (run.data() != replay_.data()) std::copy(run.begin(), run.end(), replay_.begin());
   const std::span<const Measurement> samples(replay_.data(), run.size());
   inner_->reset();
   flight_.clear();
@@ -287,6 +287,11 @@ UpdateResult RecoveringEstimator::restart_on_run(std::span<const Measurement> ru
       std::copy(run.begin(), run.end(), replay_.begin());
       for (std::size_t i = 0; i < run.size(); ++i) {
         result = inner_->update_without_gate(replay_[i]);
+        // A run the estimator cannot absorb (its solve fails, state kept):
+        // start the flight from the run instead.
+        if (result.status == UpdateStatus::kNumericalFailure) {
+          return restart_from(std::span<const Measurement>(replay_.data(), run.size()));
+        }
         if (accepted(result.status)) {
           flight_.push(replay_[i]);
           ++flight_count_;

@@ -26,7 +26,8 @@
 //      samples of the last young_span_s are one arc together, the estimator
 //      was overconfident rather than facing a new flight: the run is let
 //      through its gate (Estimator::update_without_gate; the same flight
-//      continues). Estimators without a gate (paper-queue,
+//      continues); if the estimator cannot absorb it (kNumericalFailure, its
+//      state kept), the flight restarts from the run after all. Estimators without a gate (paper-queue,
 //      which leaves UpdateResult::gate NaN) have their accepted samples tested
 //      instead: a sample that fails the arc test with the flight's last
 //      monitor_samples samples counts as rejected for this rule.

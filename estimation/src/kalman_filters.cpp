@@ -160,7 +160,7 @@ struct DragKProcess {
         k_noise_psd_(config.kalman.k_noise_psd),
         spin_variance_(config.kalman.spin_sigma * config.kalman.spin_sigma),
         spin_noise_psd_(config.kalman.spin_noise_psd),
-        q_(config.kalman.accel_noise_psd) {}
+        q_(WithSpin ? config.kalman.spin_accel_noise_psd : config.kalman.accel_noise_psd) {}
 
   static Eigen::Vector3d spin_of(const State& x) {
     if constexpr (WithSpin) {
@@ -244,7 +244,7 @@ class KalmanFilterEstimator final : public Estimator {
       : process_(config),
         gap_reset_s_(config.common.gap_reset_s),
         gate_chi2_(config.common.gate_chi2),
-        accel_noise_psd_(config.kalman.accel_noise_psd),
+        accel_noise_psd_(process_.q_),
         initial_velocity_sigma_(config.kalman.initial_velocity_sigma) {}
 
   UpdateResult update_without_gate(const Measurement& measurement) override {

@@ -60,8 +60,18 @@ struct PaperQueueOptions {
 
 /// ekf-ballistic, ekf-drag, ekf-drag-k, ekf-drag-magnus, ukf-drag.
 struct KalmanOptions {
-  /// White-acceleration process noise PSD per axis [m^2/s^3].
-  double accel_noise_psd = 0.5;
+  /// White-acceleration process noise PSD per axis [m^2/s^3] (ekf-drag-magnus:
+  /// spin_accel_noise_psd). Chosen by 2-fold cross-validation over the pam-o80
+  /// tracks (odd against even files, online protocol, horizon 0.15 s): with
+  /// 0.02-0.5 the median errors differ by < 1.5 mm, and 0.1 is where the
+  /// median normalised error lies in [0.3, 3] on both halves for every filter
+  /// (0.47-0.96; 0.5, the earlier default, gave 0.12-0.22: too wide).
+  double accel_noise_psd = 0.1;
+  /// ekf-drag-magnus's white-acceleration PSD: its spin state carries the
+  /// Magnus part of the model error, and its spin prior widens its predictions;
+  /// 0.02 by the same cross-validation (normalised error 0.35 / 0.37, median
+  /// error 9.3 / 9.3 mm on the two halves; 0.1 gave 0.22 / 0.19).
+  double spin_accel_noise_psd = 0.02;
   /// Initial velocity standard deviation after two-point initialisation [m/s].
   double initial_velocity_sigma = 3.0;
   /// ekf-drag-k: prior mean and standard deviation of k [1/m], and its random-walk PSD [1/(m^2 s)].
@@ -114,8 +124,13 @@ struct WindowFitOptions {
 struct SmootherOptions {
   /// States (one per frame) kept in the window.
   int window_states = 20;
-  /// White-acceleration PSD of the dynamics factors [m^2/s^3].
-  double accel_noise_psd = 0.5;
+  /// White-acceleration PSD of the dynamics factors [m^2/s^3], smoother; chosen
+  /// as KalmanOptions::accel_noise_psd (2-fold cross-validation over pam-o80:
+  /// normalised error 0.47 / 0.50, median error 11.5 / 11.9 mm at 0.1).
+  double accel_noise_psd = 0.1;
+  /// The same for smoother-magnus (0.02: normalised error 0.41 / 0.40, median
+  /// error 10.3 / 10.3 mm; 0.05 gave 0.28 / 0.27).
+  double spin_accel_noise_psd = 0.02;
   /// Prior on the shared drag parameter k [1/m].
   double k_prior_mean = 0.12;
   double k_prior_sigma = 0.08;
