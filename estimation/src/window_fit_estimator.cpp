@@ -13,7 +13,9 @@
 //   3. fit the window (window_s, max_frames) warm-started from the previous
 //      solution propagated to the new time (a polynomial guess the first time);
 //   4. a fit that does not converge, is not finite or has no covariance leaves
-//      everything as before (kNumericalFailure): the measurement is dropped.
+//      everything as before (kNumericalFailure): the measurement is dropped;
+//      except before the track's first solution, when there is nothing to
+//      protect: the measurement stays (kInitializing) for the next, larger fit.
 //
 // Covariance: the fit's (J^T J)^-1 times max(1, chi2_red) of the window's own
 // residuals (trajectory_fitter.hpp); ceres-drag then adds the bias a constant
@@ -124,6 +126,13 @@ class WindowFitEstimator final : public Estimator {
     }
     fitter_.solve(window, initial, settings_, candidate_);
     if (!candidate_.converged || candidate_.covariance.size() == 0) {
+      if (!solution_) {
+        // No estimate yet to protect: keep the measurement, so the next fit
+        // has one more (a first fit on few samples may not converge).
+        accept(m.t_s);
+        result.status = restarted ? UpdateStatus::kReset : UpdateStatus::kInitializing;
+        return result;
+      }
       buffer_.pop_back();
       begin_ = begin_before;
       result.status = UpdateStatus::kNumericalFailure;

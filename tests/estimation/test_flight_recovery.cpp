@@ -188,16 +188,19 @@ class FlightRecovery : public ::testing::TestWithParam<std::string> {};
 // noise: a change-point test detects a 4-sample lead in 5-30% of streams), so an
 // estimator that restarted on them keeps a track start before the scorer's
 // segment start (see the closing note of issue 16).
+// The metrics pool the segments of three streams (seeds 1-3), as `evaluate
+// --online` pools those of all tracks.
 TEST_P(FlightRecovery, RestartsAfterBouncesAt180Hz) {
   const auto estimator = make_estimator(GetParam(), EstimatorConfig{});
+  std::size_t scorable = 0, covered = 0, failures = 0;
+  std::vector<double> reacquire_s;
   for (unsigned seed = 1; seed <= 3; ++seed) {
     const SyntheticStream stream = hand_release_two_bounces(180.0, 0.002, seed);
     const Score score = stream_through(*estimator, stream);
-    SCOPED_TRACE("seed " + std::to_string(seed));
-    EXPECT_GT(score.scorable_after_bounces, 150u);
-    EXPECT_GE(score.coverage_after_bounces(), 0.95);
-    EXPECT_LE(median_of(score.reacquire_s), 0.03);
-    EXPECT_EQ(score.numerical_failures, 0u);
+    scorable += score.scorable_after_bounces;
+    covered += score.covered_after_bounces;
+    failures += score.numerical_failures;
+    reacquire_s.insert(reacquire_s.end(), score.reacquire_s.begin(), score.reacquire_s.end());
     std::printf(
         "[ measured ] %s 180 Hz seed %u: coverage %.3f of %zu (after the bounces %.3f of "
         "%zu); segments start %s s, reacquire %s s\n",
@@ -205,20 +208,29 @@ TEST_P(FlightRecovery, RestartsAfterBouncesAt180Hz) {
         score.scorable_after_bounces, joined(score.segment_start_s).c_str(),
         joined(score.reacquire_s).c_str());
   }
+  EXPECT_GT(scorable, 450u);
+  EXPECT_GE(double(covered) / double(scorable), 0.95);
+  EXPECT_LE(median_of(reacquire_s), 0.03);
+  EXPECT_EQ(failures, 0u);
 }
 
 TEST_P(FlightRecovery, ReacquiresWithinThreeFramesAt30Hz) {
   const auto estimator = make_estimator(GetParam(), EstimatorConfig{});
+  std::size_t failures = 0;
+  std::vector<double> reacquire_s;
+  double period_s = 0.0;
   for (unsigned seed = 1; seed <= 3; ++seed) {
     const SyntheticStream stream = hand_release_two_bounces(30.0, 0.005, seed);
     const Score score = stream_through(*estimator, stream);
-    SCOPED_TRACE("seed " + std::to_string(seed));
-    EXPECT_LE(median_of(score.reacquire_s), 3.0 * stream.period_s + 1e-9);
-    EXPECT_EQ(score.numerical_failures, 0u);
+    period_s = stream.period_s;
+    failures += score.numerical_failures;
+    reacquire_s.insert(reacquire_s.end(), score.reacquire_s.begin(), score.reacquire_s.end());
     std::printf("[ measured ] %s 30 Hz seed %u: coverage %.3f of %zu, reacquire per segment %s s\n",
                 GetParam().c_str(), seed, score.coverage(), score.scorable,
                 joined(score.reacquire_s).c_str());
   }
+  EXPECT_LE(median_of(reacquire_s), 3.0 * period_s + 1e-9);
+  EXPECT_EQ(failures, 0u);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryEstimator, FlightRecovery, ::testing::ValuesIn(estimator_names()),

@@ -23,6 +23,17 @@
 namespace intercept::estimation {
 namespace {
 
+// The filters' own model: one white-acceleration PSD for every filter (so
+// ekf-drag-magnus's own spin_accel_noise_psd is set to it) and the shared
+// recovery off (a white-acceleration truth is not a smooth free flight; these
+// tests check the filters' own recursion).
+EstimatorConfig own_model_config() {
+  EstimatorConfig config;
+  config.kalman.spin_accel_noise_psd = config.kalman.accel_noise_psd;
+  config.common.recovery.enabled = false;
+  return config;
+}
+
 // "ekf-drag" -> "ekf_drag" (test names allow no dashes).
 std::string readable_test_name(const ::testing::TestParamInfo<std::string>& param_info) {
   std::string name = param_info.param;
@@ -230,7 +241,7 @@ TEST_P(EkfConsistency, AverageNeesInsideTheChiSquareBand) {
   const std::string name = GetParam();
   // GIVEN tracks whose truth is the filter's own model driven by the white
   // acceleration noise it assumes, measured with the R it is given
-  const EstimatorConfig config;
+  const EstimatorConfig config = own_model_config();
   SyntheticTrackOptions options;
   options.truth = own_truth_model(name);
   options.spin_world = own_truth_spin(name);
@@ -242,8 +253,11 @@ TEST_P(EkfConsistency, AverageNeesInsideTheChiSquareBand) {
   const std::vector<double> average =
       testing::average_pv_nees(name, config, options, kRuns, check_times);
   ASSERT_EQ(average.size(), check_times.size());
-  // THEN the average [p, v] NEES lies in the 95 % band of chi2(6) averaged over 200 runs
-  const testing::ChiSquareBand band = testing::average_chi_square_band(6, kRuns);
+  // THEN the average [p, v] NEES lies in the band of chi2(6) averaged over 200
+  // runs, at a family-wise 95 %: 12 checks (4 filters x 3 times), so each at
+  // 1 - 0.05 / 12 (Bonferroni; at 95 % each, 12 checks of a consistent filter
+  // would fail about 46 % of the time)
+  const testing::ChiSquareBand band = testing::average_chi_square_band(6, kRuns, 0.05 / 12.0);
   for (std::size_t i = 0; i < check_times.size(); ++i) {
     std::cout << "[ measured ] " << name << " average NEES at " << check_times[i]
               << " s: " << average[i] << " (band " << band.lower << " .. " << band.upper << ")\n";
@@ -267,7 +281,7 @@ class EkfLinearisation : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EkfLinearisation, PredictionMatchesFiniteDifferencesOfTheRk4Step) {
   const std::string name = GetParam();
-  const EstimatorConfig config;
+  const EstimatorConfig config = own_model_config();
   const double substep = config.kalman.max_substep_s;
   const double q = config.kalman.accel_noise_psd;
   prediction::FlightModel::Options model_options = config.common.model;
@@ -372,8 +386,7 @@ TEST_P(FilterLongRun, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
   // The truth below carries the filters' white acceleration noise: not a smooth
   // free flight, so the shared recovery (which would restart on it) is off;
   // this is the filter's own recursion.
-  EstimatorConfig config;
-  config.common.recovery.enabled = false;
+  const EstimatorConfig config = own_model_config();
   // GIVEN 1e5 + 1 samples of one gap-free flight
   SyntheticTrackOptions options;
   options.truth = own_truth_model(name);

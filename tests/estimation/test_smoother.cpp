@@ -401,8 +401,13 @@ TEST(SmootherMagnus, OnASidespinThrowPredictsBetterThanSmootherAndRecoversTheSpi
 
 TEST(SmootherMagnus, EstimateLayoutIsPvKwWithASymmetricPositiveDefiniteCovariance) {
   // GIVEN smoother-magnus after a sidespin throw (0.3 s at 200 Hz)
+  // (with the process noise of smoother, 0.1: at its own cross-validated 0.02 its
+  // gate refuses some early frames of this 100 rad/s throw before it has learnt
+  // the spin, and this test checks the layout at every frame)
   const testing::SyntheticTrack track = testing::make_synthetic_track(sidespin_track(3, 0.3));
-  const auto smoother = make_estimator("smoother-magnus");
+  EstimatorConfig config;
+  config.smoother.spin_accel_noise_psd = config.smoother.accel_noise_psd;
+  const auto smoother = make_estimator("smoother-magnus", config);
   EXPECT_EQ(smoother->name(), "smoother-magnus");
   EXPECT_EQ(smoother->update(track.measurements[0]).status, UpdateStatus::kInitializing);
   EXPECT_FALSE(smoother->estimate().has_value());
@@ -441,6 +446,8 @@ TEST(SmootherMagnus, AverageNeesOfTheNewestStateInsideTheChiSquareBand) {
   // spin prior N(0, 50^2)
   EstimatorConfig config;
   config.smoother.k_prior_sigma = 0.02;
+  config.smoother.spin_accel_noise_psd = config.smoother.accel_noise_psd;  // the truth's PSD
+  config.common.recovery.enabled = false;  // white-acceleration truth: the smoother's own recursion
   std::mt19937 rng(2025);
   std::normal_distribution<double> k_prior(config.smoother.k_prior_mean,
                                            config.smoother.k_prior_sigma);
