@@ -29,6 +29,14 @@
 // initial_velocity_sigma per velocity axis); k starts at k_initial with
 // variance k_sigma^2, w at zero with variance spin_sigma^2 per axis. No gate
 // on the second point (nothing to gate against).
+// Learned prior (EstimatorConfig::prior, flight_prior.hpp), read only at that
+// start: ekf-drag-k takes its k marginal, k ~ N(mean_k, Sigma_kk), in place of
+// k_initial / k_sigma. ekf-drag-magnus takes the same k marginal and, from a
+// "drag-magnus" prior, the spin converted to the world frame at the two-point
+// start's velocity v: spin_prior_in_world(prior, v) gives w's mean V m_s and
+// covariance V S_ss V^T and the k-w cross-covariance S_ks V^T, which fill the
+// [k, w] block of P (a "drag" prior: k only, w as without a prior). Without a
+// prior both start exactly as described above.
 // ekf-drag-k keeps k >= 0 by projecting the updated mean (covariance kept).
 //
 // Update (H = [I 0]): S = H P H^T + R factorised by LLT (never inverted);
@@ -46,8 +54,10 @@
 
 #include <algorithm>
 #include <memory>
+#include <optional>
 
 #include "estimator_factories.hpp"
+#include "intercept/estimation/flight_prior.hpp"
 #include "recursive_estimator_support.hpp"
 
 namespace intercept::estimation {
@@ -160,7 +170,13 @@ struct DragKProcess {
         k_noise_psd_(config.kalman.k_noise_psd),
         spin_variance_(config.kalman.spin_sigma * config.kalman.spin_sigma),
         spin_noise_psd_(config.kalman.spin_noise_psd),
-        q_(WithSpin ? config.kalman.spin_accel_noise_psd : config.kalman.accel_noise_psd) {}
+        q_(WithSpin ? config.kalman.spin_accel_noise_psd : config.kalman.accel_noise_psd) {
+    if (config.prior) {
+      k_initial_ = config.prior->k_mean();
+      k_variance_ = config.prior->covariance(0, 0);
+      if (WithSpin && config.prior->has_spin()) spin_prior_ = config.prior;
+    }
+  }
 
   static Eigen::Vector3d spin_of(const State& x) {
     if constexpr (WithSpin) {
@@ -205,12 +221,23 @@ struct DragKProcess {
       P.template bottomRightCorner<3, 3>().diagonal().array() += spin_noise_psd_ * dt;
     }
   }
+  // k and w at the start of a track; x's velocity (set before) fixes the
+  // learned spin prior's frame.
   void start_extra(State& x, Jacobian& P) const {
     x(6) = k_initial_;
     P(6, 6) = k_variance_;
     if constexpr (WithSpin) {
-      x.template tail<3>().setZero();
-      P.template bottomRightCorner<3, 3>().diagonal().setConstant(spin_variance_);
+      if (spin_prior_) {
+        const WorldSpinPrior world =
+            spin_prior_in_world(*spin_prior_, Eigen::Vector3d(x.template segment<3>(3)));
+        x.template tail<3>() = world.mean;
+        P.template bottomRightCorner<3, 3>() = world.covariance;
+        P.template block<1, 3>(6, 7) = world.k_cross;
+        P.template block<3, 1>(7, 6) = world.k_cross.transpose();
+      } else {
+        x.template tail<3>().setZero();
+        P.template bottomRightCorner<3, 3>().diagonal().setConstant(spin_variance_);
+      }
     }
   }
   // A negative drag is unphysical (and refused by the predictor): the mean is
@@ -229,6 +256,7 @@ struct DragKProcess {
   double spin_variance_;
   double spin_noise_psd_;
   double q_;
+  std::optional<FlightPrior> spin_prior_;  // ekf-drag-magnus with a "drag-magnus" prior
 };
 
 // ---------------------------------------------------------------------------
@@ -304,8 +332,8 @@ class KalmanFilterEstimator final : public Estimator {
   bool initialise(const Measurement& second) {
     State x_guess = State::Zero();
     Covariance unused = Covariance::Zero();
-    process_.start_extra(x_guess, unused);
     x_guess.template segment<3>(3) = detail::difference_velocity(first_, second);
+    process_.start_extra(x_guess, unused);
     const detail::TwoPointStart start = detail::two_point_start(
         first_, second, process_.acceleration(x_guess), accel_noise_psd_, initial_velocity_sigma_);
     if (!start.v_world.allFinite() || !start.covariance.allFinite() ||

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "intercept/estimation/estimator_registry.hpp"
+#include "intercept/estimation/flight_prior.hpp"
 #include "intercept/prediction/predictor.hpp"
 #include "intercept/testing/estimator_runs.hpp"
 #include "intercept/testing/matchers.hpp"
@@ -530,6 +531,188 @@ TEST(KalmanFilters, NormalisedInnovationSquaredAveragesThreeOnTheOwnModel) {
             << " innovations (band " << band.lower << " .. " << band.upper << ")\n";
   EXPECT_GT(average, band.lower);
   EXPECT_LT(average, band.upper);
+}
+
+// ---------------------------------------------------------------------------
+// The learned prior (EstimatorConfig::prior) in ekf-drag-k and ekf-drag-magnus.
+
+// A sidespin throw (100 rad/s about z, truth k = 0.15) of duration_s.
+SyntheticTrackOptions sidespin_throw(std::uint32_t seed, double duration_s) {
+  SyntheticTrackOptions options;
+  options.spin_world = Eigen::Vector3d(0.0, 0.0, 100.0);
+  options.duration_s = duration_s;
+  options.seed = seed;
+  return options;
+}
+
+TEST(EkfLearnedPrior, WithoutAPriorTheFiltersGiveTheValuesPinnedBeforeThePriorExisted) {
+  // GIVEN a sidespin throw (seed 7, 0.3 s) and the default configuration (no prior)
+  const testing::SyntheticTrack track = testing::make_synthetic_track(sidespin_throw(7, 0.3));
+  // (values printed with %.17g by this test on the code before the learned prior)
+  struct Pinned {
+    std::string name;
+    Eigen::Vector3d p, v;
+    double k, P66;
+    Eigen::Vector3d w;
+  };
+  const std::vector<Pinned> pinned = {
+      {"ekf-drag-k",
+       {1.0631353464496036, 0.36263870600235915, 1.9012625379431072},
+       {3.1618371840938235, 1.3667346615101428, -0.19094749728414639},
+       0.13799066736041252,
+       0.00094171114878919984,
+       Eigen::Vector3d::Zero()},
+      {"ekf-drag-magnus",
+       {1.0632573821342068, 0.36297457825240381, 1.9008512927371131},
+       {3.1591308126997073, 1.3985470734746552, -0.21155832447158651},
+       0.14329748516218527,
+       0.00031116703518824408,
+       {-5.0688623627399991, -0.8562529726956094, 87.773587036793941}}};
+  for (const Pinned& expected : pinned) {
+    // WHEN the filter sees the whole throw
+    const auto filter = make_estimator(expected.name);
+    for (const Measurement& m : track.measurements) filter->update(m);
+    const std::optional<Estimate> estimate = filter->estimate();
+    ASSERT_TRUE(estimate.has_value()) << expected.name;
+    // THEN its estimate is bit for bit the pinned one
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(estimate->p_world[i], expected.p[i]) << expected.name << " p" << i;
+      EXPECT_EQ(estimate->v_world[i], expected.v[i]) << expected.name << " v" << i;
+    }
+    EXPECT_EQ(*estimate->drag_k, expected.k) << expected.name;
+    EXPECT_EQ(estimate->covariance(6, 6), expected.P66) << expected.name;
+    if (expected.name == "ekf-drag-magnus") {
+      ASSERT_TRUE(estimate->spin_world.has_value());
+      for (int i = 0; i < 3; ++i) EXPECT_EQ((*estimate->spin_world)[i], expected.w[i]) << "w" << i;
+    }
+  }
+}
+
+// A drag-magnus prior with the given k and velocity-frame spin means, diagonal
+// covariance (k sigma, spin sigma) and a k-spin correlation on spin_side.
+FlightPrior make_prior(double k, const Eigen::Vector3d& spin_v_frame, double k_sigma,
+                       double spin_sigma, double k_side_correlation = 0.0) {
+  FlightPrior prior;
+  prior.model = "drag-magnus";
+  prior.mean << k, spin_v_frame;
+  prior.covariance = Eigen::Vector4d(k_sigma * k_sigma, spin_sigma * spin_sigma,
+                                     spin_sigma * spin_sigma, spin_sigma * spin_sigma)
+                         .asDiagonal();
+  prior.covariance(0, 2) = prior.covariance(2, 0) = k_side_correlation * k_sigma * spin_sigma;
+  prior.validate();
+  return prior;
+}
+
+TEST(EkfLearnedPrior, EkfDragKStartsFromThePriorsKMarginal) {
+  // GIVEN a prior whose k (0.4, far from k_initial and the truth's 0.15) is nearly certain
+  const testing::SyntheticTrack track = testing::make_synthetic_track(sidespin_throw(3, 0.2));
+  EstimatorConfig config;
+  config.prior = make_prior(0.4, Eigen::Vector3d(1.0, 2.0, 3.0), 1e-4, 20.0, 0.5);
+  const auto filter = make_estimator("ekf-drag-k", config);
+  // WHEN it starts (two points)
+  filter->update(track.measurements[0]);
+  filter->update(track.measurements[1]);
+  const std::optional<Estimate> start = filter->estimate();
+  ASSERT_TRUE(start.has_value());
+  // THEN k has the prior's mean and variance in place of k_initial / k_sigma
+  EXPECT_EQ(*start->drag_k, 0.4);
+  EXPECT_EQ(start->covariance(6, 6), config.prior->covariance(0, 0));
+  EXPECT_NE(config.kalman.k_initial, 0.4);
+  // AND after the whole throw k has stayed at the prior's (within 3 sigma)
+  for (std::size_t i = 2; i < track.measurements.size(); ++i) filter->update(track.measurements[i]);
+  EXPECT_NEAR(*filter->estimate()->drag_k, 0.4, 3e-4);
+}
+
+TEST(EkfLearnedPrior, EkfDragMagnusStartsFromThePriorInTheWorldFrameOfItsFirstVelocity) {
+  // GIVEN a drag-magnus prior with spin in all three velocity-frame axes and a
+  // k-spin correlation
+  const testing::SyntheticTrack track = testing::make_synthetic_track(sidespin_throw(4, 0.2));
+  EstimatorConfig config;
+  config.prior = make_prior(0.2, Eigen::Vector3d(10.0, -20.0, 60.0), 0.03, 15.0, 0.6);
+  const auto filter = make_estimator("ekf-drag-magnus", config);
+  // WHEN it starts (two points)
+  filter->update(track.measurements[0]);
+  filter->update(track.measurements[1]);
+  const std::optional<Estimate> start = filter->estimate();
+  ASSERT_TRUE(start.has_value());
+  // THEN [k, w] carry the prior converted at the start's velocity
+  const WorldSpinPrior world = spin_prior_in_world(*config.prior, start->v_world);
+  EXPECT_EQ(*start->drag_k, 0.2);
+  EXPECT_EQ(start->covariance(6, 6), config.prior->covariance(0, 0));
+  EXPECT_VEC_NEAR(*start->spin_world, world.mean, 1e-12);
+  const Eigen::Matrix3d spin_block = start->covariance.block<3, 3>(7, 7);
+  const Eigen::RowVector3d k_spin = start->covariance.block<1, 3>(6, 7);
+  const Eigen::RowVector3d spin_k = start->covariance.block<3, 1>(7, 6).transpose();
+  EXPECT_TRUE(spin_block.isApprox(world.covariance, 1e-12));
+  EXPECT_TRUE(k_spin.isApprox(world.k_cross, 1e-12));
+  EXPECT_TRUE(spin_k.isApprox(world.k_cross, 1e-12));
+  EXPECT_GT(k_spin.norm(), 0.0);
+  // (the spin's up component 60 rad/s lies near the world's z for this flat throw)
+  EXPECT_GT(start->spin_world->z(), 40.0);
+  // AND a "drag" prior gives k only: w starts at zero with spin_sigma
+  config.prior->model = "drag";
+  const auto drag_only = make_estimator("ekf-drag-magnus", config);
+  drag_only->update(track.measurements[0]);
+  drag_only->update(track.measurements[1]);
+  const std::optional<Estimate> k_only = drag_only->estimate();
+  ASSERT_TRUE(k_only.has_value());
+  EXPECT_EQ(*k_only->drag_k, 0.2);
+  EXPECT_EQ(*k_only->spin_world, Eigen::Vector3d::Zero());
+  EXPECT_EQ(k_only->covariance(7, 7), config.kalman.spin_sigma * config.kalman.spin_sigma);
+  EXPECT_EQ(k_only->covariance(6, 7), 0.0);
+}
+
+// Position error of the filter after observe_s, predicted horizon_s ahead, against the truth.
+double error_ahead(const std::string& name, const testing::SyntheticTrack& track, double observe_s,
+                   double horizon_s, const EstimatorConfig& config) {
+  const auto filter = make_estimator(name, config);
+  for (const Measurement& m : track.measurements) {
+    if (m.t_s > observe_s + 1e-9) break;
+    filter->update(m);
+  }
+  const std::optional<Estimate> estimate = filter->estimate();
+  EXPECT_TRUE(estimate.has_value()) << name;
+  if (!estimate) return 0.0;
+  prediction::PredictorOptions options;
+  options.stop = prediction::StopRule::horizon(observe_s + horizon_s - estimate->t_s);
+  const prediction::Predictor predictor(prediction::FlightModel(config.common.model), options);
+  prediction::PredictedPath path;
+  EXPECT_EQ(predictor.predict(estimate->to_ball_state(), path), prediction::PredictStatus::kOk);
+  const double t_target = observe_s + horizon_s;
+  const auto truth =
+      std::min_element(track.truth.begin(), track.truth.end(), [&](const auto& a, const auto& b) {
+        return std::abs(a.t_s - t_target) < std::abs(b.t_s - t_target);
+      });
+  return (path.at(t_target).p_world - truth->p_world).norm();
+}
+
+TEST(EkfLearnedPrior, AGoodPriorImprovesTheShortObservationPredictionsOfBothFilters) {
+  // GIVEN sidespin throws (100 rad/s about z, k = 0.15; ekf-drag-k: no spin) and a prior that knows
+  // k and the spin in the launch velocity's frame (k sigma 0.01, spin sigma 10 rad/s)
+  const SyntheticTrackOptions first = sidespin_throw(1, 0.3);
+  const Eigen::Matrix3d V = velocity_frame(first.v0_world);
+  EstimatorConfig with_prior;
+  with_prior.prior = make_prior(0.15, V.transpose() * first.spin_world, 0.01, 10.0);
+  for (const std::string name : {"ekf-drag-k", "ekf-drag-magnus"}) {
+    std::vector<double> without_errors;
+    std::vector<double> with_errors;
+    for (std::uint32_t seed = 1; seed <= 15; ++seed) {
+      // (ekf-drag-k on throws without spin: its own model)
+      SyntheticTrackOptions options = sidespin_throw(seed, 0.3);
+      if (name == "ekf-drag-k") options.spin_world.setZero();
+      const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+      // WHEN each filter sees 0.1 s and predicts 0.15 s ahead, with and without the prior
+      without_errors.push_back(error_ahead(name, track, 0.1, 0.15, EstimatorConfig{}));
+      with_errors.push_back(error_ahead(name, track, 0.1, 0.15, with_prior));
+    }
+    const double without = testing::median(without_errors);
+    const double with = testing::median(with_errors);
+    std::cout << "[ measured ] " << name << ", observe 0.1 s, horizon 0.15 s, median "
+              << "over 15 seeds: no prior " << 1e3 * without << " mm, good prior " << 1e3 * with
+              << " mm\n";
+    // THEN the median error is lower with the prior
+    EXPECT_LT(with, without) << name;
+  }
 }
 
 }  // namespace
