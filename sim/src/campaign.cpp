@@ -6,6 +6,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <exception>
+#include <iomanip>
 #include <limits>
 #include <mutex>
 #include <sstream>
@@ -116,6 +117,13 @@ std::string CampaignSpec::fingerprint() const {
     out << ";up=" << estimation::to_string(flight_reading.up)
         << ";time_scale=" << flight_reading.time_scale;
   }
+  if (prior) {  // the prior's numbers, exactly (a shard with another prior is another campaign)
+    out << ";prior=" << prior->model << std::setprecision(17);
+    for (int i = 0; i < 4; ++i) out << "," << prior->mean[i];
+    for (int i = 0; i < 4; ++i) {
+      for (int j = i; j < 4; ++j) out << "," << prior->covariance(i, j);
+    }
+  }
   return out.str();
 }
 
@@ -179,6 +187,7 @@ TrialResult run_trial(const CampaignSpec& spec, const TrialKey& key) {
     Scenario scenario = make_scenario(key.scenario, key.seed, spec.scenario_options());
     // A baseline trial's planner ignores every estimate: the cheapest estimator stands in.
     scenario.episode.estimator = key.estimator.empty() ? "paper-queue" : key.estimator;
+    scenario.episode.estimator_config.prior = spec.prior;
     scenario.episode.camera.mode = spec.mode;
     scenario.episode.record_log = false;
     const auto planner = planning::make_planner(key.planner, scenario.planner);

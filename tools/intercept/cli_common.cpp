@@ -1,10 +1,13 @@
 #include "cli_common.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <iostream>
 #include <sstream>
 
+#include "intercept/estimation/estimator_registry.hpp"
 #include "intercept/prediction/error.hpp"
 
 namespace intercept::cli {
@@ -81,6 +84,20 @@ estimation::ReadOptions make_read_options(const TrackInputArgs& args) {
   options.skip_bad_rows = args.skip_bad_rows;
   options.time_scale = args.time_scale;
   return options;
+}
+
+std::optional<estimation::FlightPrior> read_prior_option(const std::string& path,
+                                                         const std::vector<std::string>& names) {
+  if (path.empty()) return std::nullopt;
+  estimation::FlightPrior prior = estimation::read_flight_prior(path);
+  const std::vector<std::string> registry = estimation::estimator_names();
+  for (const std::string& name : names) {
+    if (std::find(registry.begin(), registry.end(), name) == registry.end()) continue;
+    if (!estimation::uses_flight_prior(name)) {
+      std::cerr << "note: " << name << " ignores --prior (no k or spin in its model)\n";
+    }
+  }
+  return prior;
 }
 
 CLI::Validator unsigned_integer() {

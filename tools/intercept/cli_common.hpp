@@ -7,10 +7,12 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "intercept/estimation/evaluation.hpp"
+#include "intercept/estimation/flight_prior.hpp"
 #include "intercept/estimation/segmentation.hpp"
 
 namespace intercept::cli {
@@ -72,6 +74,13 @@ estimation::ReadOptions make_read_options(const TrackInputArgs& args);
 /// "-1" into 2^64 - 1 silently; this refuses anything but decimal digits that
 /// fit in 64 bits, so the error names the option (exit 2).
 CLI::Validator unsigned_integer();
+
+/// --prior PRIOR.json: nothing for an empty path; else the prior read and
+/// validated (read_flight_prior: intercept::Error naming the file, exit 2), with
+/// one note on stderr per chosen estimator of the registry that ignores it
+/// (!uses_flight_prior; "oracle", not in the registry, gets none).
+std::optional<estimation::FlightPrior> read_prior_option(const std::string& path,
+                                                         const std::vector<std::string>& names);
 
 nlohmann::json to_json(const Eigen::Vector3d& v);
 nlohmann::json to_json(const Eigen::MatrixXd& m);  ///< row-major nested arrays

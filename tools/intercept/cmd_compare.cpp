@@ -37,6 +37,7 @@ struct CompareArgs {
   std::vector<std::string> flights;
   std::string up = "z";
   double time_scale = 1.0;
+  std::string prior;
   bool no_baseline = false;
   std::string out_dir;
   bool json = false;
@@ -54,19 +55,22 @@ double number_from(const nlohmann::json& value) {
   return value.is_null() ? std::nan("") : value.get<double>();
 }
 
+// The spec `merge` rebuilds the campaign from ("prior" only when one is set).
 nlohmann::json spec_to_json(const sim::CampaignSpec& spec) {
-  return {{"scenarios", spec.scenarios},
-          {"estimators", spec.estimators},
-          {"planners", spec.planners},
-          {"trials", spec.trials},
-          {"seed", spec.seed},
-          {"mode", std::string(sim::camera_mode_name(spec.mode))},
-          {"world", std::string(sim::world_name(spec.world))},
-          {"flights", spec.flights},
-          {"up", estimation::to_string(spec.flight_reading.up)},
-          {"time_scale", spec.flight_reading.time_scale},
-          {"baseline", spec.baseline},
-          {"fingerprint", spec.fingerprint()}};
+  nlohmann::json j = {{"scenarios", spec.scenarios},
+                      {"estimators", spec.estimators},
+                      {"planners", spec.planners},
+                      {"trials", spec.trials},
+                      {"seed", spec.seed},
+                      {"mode", std::string(sim::camera_mode_name(spec.mode))},
+                      {"world", std::string(sim::world_name(spec.world))},
+                      {"flights", spec.flights},
+                      {"up", estimation::to_string(spec.flight_reading.up)},
+                      {"time_scale", spec.flight_reading.time_scale},
+                      {"baseline", spec.baseline},
+                      {"fingerprint", spec.fingerprint()}};
+  if (spec.prior) j["prior"] = nlohmann::json::parse(estimation::to_json(*spec.prior));
+  return j;
 }
 
 sim::EpisodeOutcome parse_outcome(const std::string& text, const std::string& where) {
@@ -188,6 +192,7 @@ int run_compare(const CompareArgs& args) {
   spec.flight_reading.time_scale = args.time_scale;
   spec.baseline = !args.no_baseline;
   spec.validate();
+  spec.prior = read_prior_option(args.prior, spec.estimators);
   (void)spec.scenario_options();  // read the flights before any trial runs
   const sim::Shard shard = sim::Shard::parse(args.shard);
 
@@ -270,6 +275,9 @@ int run_merge(const MergeArgs& args) {
         s.flight_reading.up = estimation::parse_up_axis(doc.at("up").get<std::string>());
         s.flight_reading.time_scale = doc.at("time_scale").get<double>();
         s.baseline = doc.at("baseline").get<bool>();
+        if (doc.contains("prior") && !doc.at("prior").is_null()) {
+          s.prior = estimation::flight_prior_from_json(doc.at("prior").dump(), path + ": prior");
+        }
         s.validate();
         if (s.fingerprint() != this_fingerprint) throw Error(path + ": inconsistent campaign");
         spec = s;
@@ -338,6 +346,10 @@ Command add_compare_command(CLI::App& root) {
       ->capture_default_str();
   app->add_option("--time-scale", args->time_scale, "Multiplies the --flights files' time column")
       ->capture_default_str();
+  app->add_option("--prior", args->prior,
+                  "A prior over k and spin learned by `fit --prior-out`, for estimators that "
+                  "estimate them (carried in --out's campaign.json for merge)")
+      ->type_name("PRIOR.json");
   app->add_flag("--no-baseline", args->no_baseline,
                 "Drop the per-scenario hover baseline row (estimator null)");
   app->add_option("--out", args->out_dir, "Write DIR/campaign.json (every trial's result)");

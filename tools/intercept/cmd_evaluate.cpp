@@ -32,6 +32,7 @@ struct EvaluateArgs : TrackInputArgs {
   const CLI::Option* observe_option = nullptr;
   double horizon = 0.0;
   bool online = false;
+  std::string prior;
   bool json = false;
 };
 
@@ -84,6 +85,7 @@ int run_evaluate_online(const EvaluateArgs& args) {
   const std::vector<std::string> names = parse_estimators(args.estimators);
   estimation::EstimatorConfig config;
   check_estimators(names, config);
+  config.prior = read_prior_option(args.prior, names);
   options.horizon_s = args.horizon;
   options.default_sigma_m = args.sigma;
   options.keep_records = true;  // for the comparison on common updates, dropped per track
@@ -201,6 +203,7 @@ int run_evaluate(const EvaluateArgs& args) {
       throw Error(std::string("--estimator: ") + e.what());
     }
   }
+  config.prior = read_prior_option(args.prior, names);
 
   estimation::EvaluationOptions options;
   options.observe_s = args.observe;
@@ -334,6 +337,10 @@ Command add_evaluate_command(CLI::App& root) {
                 "every update at least --observe after its segment's start whose target lies in "
                 "the same segment");
   add_track_input_options(app, *args);
+  app->add_option("--prior", args->prior,
+                  "A prior over k and spin learned by `fit --prior-out` (flight_prior.hpp), for "
+                  "the estimators that estimate them")
+      ->type_name("PRIOR.json");
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_evaluate(*args); }};
 }

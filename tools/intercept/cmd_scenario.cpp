@@ -26,6 +26,7 @@ struct ScenarioArgs {
   std::vector<std::string> flights;
   std::string up = "z";
   double time_scale = 1.0;
+  std::string prior;
   std::string out_dir;
   bool json = false;
 };
@@ -54,6 +55,7 @@ int run_scenario(const ScenarioArgs& args) {
   }
   sim::Scenario scenario = sim::make_scenario(args.name, args.seed, options);
   scenario.episode.estimator = check.estimators.front();
+  scenario.episode.estimator_config.prior = read_prior_option(args.prior, check.estimators);
   scenario.episode.camera.mode = *mode;
   const std::string planner_name = args.planner.empty() ? scenario.default_planner : args.planner;
   const auto planner = planning::make_planner(planner_name, scenario.planner);
@@ -129,6 +131,10 @@ Command add_scenario_command(CLI::App& root) {
       ->capture_default_str();
   app->add_option("--time-scale", args->time_scale, "Multiplies the --flights files' time column")
       ->capture_default_str();
+  app->add_option("--prior", args->prior,
+                  "A prior over k and spin learned by `fit --prior-out`, for estimators that "
+                  "estimate them")
+      ->type_name("PRIOR.json");
   app->add_option("--out", args->out_dir, "Write DIR/log.csv, one row per camera frame");
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_scenario(*args); }};

@@ -67,6 +67,7 @@ struct StudyArgs {
   std::uint64_t seed = 1;
   std::string horizons = "0.1,0.2,0.3,0.5";
   std::string world = "real";
+  std::string prior;
   std::string out_dir;
   bool json = false;
 };
@@ -326,7 +327,7 @@ int run_study(const StudyArgs& args) {
   const sim::WorldKind world = *parsed_world;
   const std::vector<std::string> names =
       split_names(args.estimators, "--estimators", sim::episode_estimator_names());
-  const estimation::EstimatorConfig config;
+  estimation::EstimatorConfig config;
   {
     const sim::BallTruthLog empty;
     for (const std::string& name : names) {
@@ -337,6 +338,7 @@ int run_study(const StudyArgs& args) {
       }
     }
   }
+  config.prior = read_prior_option(args.prior, names);
 
   std::ofstream updates_csv, predictions_csv, trials_csv;
   if (!args.out_dir.empty()) {  // checked before the work
@@ -560,6 +562,10 @@ Command add_study_command(CLI::App& root) {
                   "real (synthetic aerodynamics, stereo camera errors, latency, odometry error) "
                   "or ideal (the first releases' world)")
       ->capture_default_str();
+  app->add_option("--prior", args->prior,
+                  "A prior over k and spin learned by `fit --prior-out`, for estimators that "
+                  "estimate them")
+      ->type_name("PRIOR.json");
   app->add_option("--out", args->out_dir, "Write DIR/updates.csv, predictions.csv, trials.csv");
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_study(*args); }};

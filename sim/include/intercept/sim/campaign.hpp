@@ -20,9 +20,11 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "intercept/estimation/flight_prior.hpp"
 #include "intercept/sim/campaign_statistics.hpp"
 #include "intercept/sim/depth_camera.hpp"
 #include "intercept/sim/episode.hpp"
@@ -44,6 +46,8 @@ struct CampaignSpec {
   FlightReadOptions flight_reading;
   /// Add the hover baseline row per scenario.
   bool baseline = true;
+  /// A learned prior for every trial's estimator (EstimatorConfig::prior); none by default.
+  std::optional<estimation::FlightPrior> prior;
   /// Throws intercept::Error for unknown names (listing the known ones), no
   /// scenario or estimator, or trials < 1.
   void validate() const;
