@@ -5,6 +5,7 @@ intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp test_cli_track
   test_cli_study.cpp
   test_cli_bad_input.cpp
   test_cli_fit.cpp
+  test_cli_prior.cpp
   LIBS intercept_test_tracks intercept::detection)
 target_compile_definitions(intercept_cli_tests PRIVATE
   INTERCEPT_CLI="$<TARGET_FILE:intercept>"
