@@ -43,12 +43,17 @@ ESTIMATOR_COLORS = {
     "ceres-drag": "#2ca02c",
     "ceres-drag-magnus": "#9467bd",
     "smoother": "#ff7f0e",
+    "smoother-magnus": "#8c564b",
     "oracle": "#000000",
 }
+# Estimators added later than this table get a fixed colour from their name.
+FALLBACK_COLORS = ["#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94"]
 
 
 def color(estimator):
-    return ESTIMATOR_COLORS.get(estimator, None)
+    if estimator in ESTIMATOR_COLORS:
+        return ESTIMATOR_COLORS[estimator]
+    return FALLBACK_COLORS[sum(map(ord, str(estimator))) % len(FALLBACK_COLORS)]
 
 
 def setup():
