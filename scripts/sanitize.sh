@@ -47,6 +47,9 @@ cd "$build"
 # So do two statistical suites over recorded tracks and many rendered frames (ReplayPam.*,
 # StereoDetector.*: about 2 min each here); the same code runs here under FlightLibrary.*,
 # PenalisedSpline.* and StereoCamera.*.
+# Three tests pin values printed from the Release build to the last bit (estimates
+# without a learned prior equal those of the code before it): exact only under
+# the Release build's flags, so they too run in the normal suite only.
 ctest --output-on-failure -j"$(nproc)" --timeout 1800 -LE "notebook|campaign" \
-  -E "^(ReplayPam|StereoDetector)\." "$@"
+  -E "^(ReplayPam|StereoDetector)\.|WithoutAPrior(TheFiltersGiveTheValuesPinned|TheEstimatesAreBitForBit)" "$@"
 echo "sanitize: ctest took $(( $(date +%s) - start )) s"

@@ -264,6 +264,19 @@ UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run)
       ++flight_count_;
     }
   }
+  if (!accepted(result.status)) {
+    // The restarted estimator refused the newest sample itself (absurd R, a
+    // solve that failed): keep only that sample as the first of the flight, so
+    // the estimate is never older than the sample a kReset accepted.
+    inner_->reset();
+    flight_.clear();
+    flight_count_ = 0;
+    result = inner_->update(samples.back());
+    if (!accepted(result.status)) return result;
+    flight_.push(samples.back());
+    flight_count_ = 1;
+    flight_start_s_ = samples.back().t_s;
+  }
   result.status = UpdateStatus::kReset;
   return result;
 }
