@@ -12,6 +12,9 @@ namespace {
 
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
+using Mat93 = Eigen::Matrix<double, 9, 3>;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Upper 99.9% quantile of chi-square with `dof` degrees of freedom (Wilson-Hilferty).
 double chi2_quantile_999(int dof) {
@@ -22,188 +25,225 @@ double chi2_quantile_999(int dof) {
   return k * x * x * x;
 }
 
-// Normal equations of the arc fit, accumulated sample by sample (newest
-// first), so every suffix of a sample run is tested in one pass. Unknowns
-// scaled by `span` (u = tau / span): [p0, v0 span, b span^2].
-class ArcFit {
- public:
-  ArcFit(const Measurement& newest, double span, const Eigen::Vector3d& a_model,
-         const RecoveryOptions& options)
-      : newest_(newest),
-        span_(span),
-        a_model_(a_model),
-        model_variance_(options.model_sigma_m * options.model_sigma_m) {
-    const double bias_sigma_scaled = options.accel_bias_sigma * span * span;
-    H_.bottomRightCorner<3, 3>().diagonal().setConstant(1.0 /
-                                                        (bias_sigma_scaled * bias_sigma_scaled));
-  }
+// Upper 99.99% quantile of chi-square with 3 degrees of freedom.
+constexpr double kChi2Step9999 = 21.108;
 
-  bool add(const Measurement& m) {
-    const double tau = m.t_s - newest_.t_s;
-    const double u = tau / span_;
-    const Eigen::Vector3d y = m.p_world - newest_.p_world - 0.5 * tau * tau * a_model_;
-    Eigen::Matrix3d S = 0.5 * (m.R + m.R.transpose());
-    S.diagonal().array() += model_variance_;
-    const Eigen::LLT<Eigen::Matrix3d> llt(S);
-    if (llt.info() != Eigen::Success) return false;
-    const Eigen::Matrix3d omega = llt.solve(Eigen::Matrix3d::Identity());
-    const Eigen::Vector3d omega_y = omega * y;
-    const double c[3] = {1.0, u, 0.5 * u * u};
-    for (int a = 0; a < 3; ++a) {
-      g_.segment<3>(3 * a) += c[a] * omega_y;
-      for (int b = 0; b < 3; ++b) H_.block<3, 3>(3 * a, 3 * b) += c[a] * c[b] * omega;
-    }
-    yy_ += y.dot(omega_y);
-    ++count_;
-    return std::isfinite(yy_);
-  }
+}  // namespace
 
-  /// The minimum chi-square of the samples added so far (NaN if not solvable).
-  double chi2() const {
-    const Eigen::LDLT<Mat9> ldlt(H_);
-    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return kNaN;
-    const Vec9 theta = ldlt.solve(g_);
-    const double value = yy_ - theta.dot(g_);
-    return std::isfinite(value) ? std::max(value, 0.0) : kNaN;
-  }
-  int count() const { return count_; }
+bool whiten(const Measurement& m, double model_variance, Eigen::Matrix3d& omega) {
+  Eigen::Matrix3d S = 0.5 * (m.R + m.R.transpose());
+  S.diagonal().array() += model_variance;
+  const Eigen::LLT<Eigen::Matrix3d> llt(S);
+  if (llt.info() != Eigen::Success) return false;
+  omega = llt.solve(Eigen::Matrix3d::Identity());
+  return omega.allFinite();
+}
 
- private:
-  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  const Measurement& newest_;
-  double span_;
-  Eigen::Vector3d a_model_;
-  double model_variance_;
-  Mat9 H_ = Mat9::Zero();
-  Vec9 g_ = Vec9::Zero();
-  double yy_ = 0.0;
-  int count_ = 0;
+void ArcMoments::add(const Measurement& m, const Eigen::Matrix3d& omega, const ArcFrame& frame) {
+  const double u = (m.t_s - frame.t0_s) / frame.unit_s;
+  const Eigen::Vector3d z = m.p_world - frame.p0_world;
+  const Eigen::Vector3d omega_z = omega * z;
+  double power = 1.0;
+  for (int k = 0; k < 5; ++k) {
+    M[k] += power * omega;
+    if (k < 3) N[k] += power * omega_z;
+    power *= u;
+  }
+  Q += z.dot(omega_z);
+  ++count;
+}
+
+ArcMoments::ArcMoments() {
+  for (Eigen::Matrix3d& m : M) m.setZero();
+  for (Eigen::Vector3d& n : N) n.setZero();
+}
+
+ArcMoments ArcMoments::minus(const ArcMoments& earlier) const {
+  ArcMoments out;
+  for (int k = 0; k < 5; ++k) out.M[k] = M[k] - earlier.M[k];
+  for (int k = 0; k < 3; ++k) out.N[k] = N[k] - earlier.N[k];
+  out.Q = Q - earlier.Q;
+  out.count = count - earlier.count;
+  return out;
+}
+
+namespace {
+
+// Normal equations of the arc fit over the samples whose moments are given, in
+// the frame's units: unknowns [p0, v0 T, b T^2] (basis 1, u, u^2/2), the
+// model's acceleration a enters as a T^2 (a_unit).
+struct ArcSystem {
+  Mat9 H;
+  Vec9 g;
+  double yy = 0.0;
 };
 
-// Suffix chi-squares of `samples`: out[m] = chi2 of samples[m:] for m < n - 2
-// (suffixes of at least 3 samples); false if a sample cannot be whitened.
-bool suffix_chi2(std::span<const Measurement> samples, const prediction::FlightModel& model,
-                 const RecoveryOptions& options, std::span<double> out) {
-  const std::size_t n = samples.size();
-  const Measurement& newest = samples[n - 1];
-  const double span = newest.t_s - samples[0].t_s;
-  if (!(span > 0.0) || !std::isfinite(span)) return false;
-  const Eigen::Vector3d v_mean = (newest.p_world - samples[0].p_world) / span;
-  ArcFit fit(newest, span, model.acceleration(v_mean), options);
-  for (std::size_t i = n; i-- > 0;) {
-    if (!fit.add(samples[i])) return false;
-    if (n - i >= 3) out[i] = fit.chi2();
-  }
-  return true;
+void normal_equations(const ArcMoments& s, const Eigen::Vector3d& a_unit, ArcSystem& out) {
+  out.H.block<3, 3>(0, 0) = s.M[0];
+  out.H.block<3, 3>(0, 3) = s.M[1];
+  out.H.block<3, 3>(0, 6) = 0.5 * s.M[2];
+  out.H.block<3, 3>(3, 3) = s.M[2];
+  out.H.block<3, 3>(3, 6) = 0.5 * s.M[3];
+  out.H.block<3, 3>(6, 6) = 0.25 * s.M[4];
+  out.H.block<3, 3>(3, 0) = s.M[1];
+  out.H.block<3, 3>(6, 0) = 0.5 * s.M[2];
+  out.H.block<3, 3>(6, 3) = 0.5 * s.M[3];
+  out.g.segment<3>(0) = s.N[0] - 0.5 * (s.M[2] * a_unit);
+  out.g.segment<3>(3) = s.N[1] - 0.5 * (s.M[3] * a_unit);
+  out.g.segment<3>(6) = 0.5 * s.N[2] - 0.25 * (s.M[4] * a_unit);
+  out.yy = s.Q - a_unit.dot(s.N[2]) + 0.25 * a_unit.dot(s.M[4] * a_unit);
+}
+
+// The minimum chi-square of an arc system with the bias prior added,
+//   chi2 = yy - g' H^-1 g = yy - |L^-1 g|^2,   H = L L';
+// the factor and L^-1 g are left for the change-point test.
+double arc_chi2(ArcSystem& system, double bias_information, Eigen::LLT<Mat9>& llt, Vec9& w_g) {
+  system.H.block<3, 3>(6, 6).diagonal().array() += bias_information;
+  llt.compute(system.H);
+  if (llt.info() != Eigen::Success) return kNaN;
+  w_g = llt.matrixL().solve(system.g);
+  const double value = system.yy - w_g.squaredNorm();
+  return std::isfinite(value) ? std::max(value, 0.0) : kNaN;
+}
+
+double bias_information(const RecoveryOptions& options, double unit_s) {
+  const double sigma = options.accel_bias_sigma * unit_s * unit_s;
+  return 1.0 / (sigma * sigma);
 }
 
 }  // namespace
+
+bool passes_arc_test(const ArcMoments& moments, const ArcFrame& frame,
+                     const Eigen::Vector3d& a_model, const RecoveryOptions& options) {
+  if (moments.count < 3) return true;
+  ArcSystem system;
+  normal_equations(moments, a_model * (frame.unit_s * frame.unit_s), system);
+  Eigen::LLT<Mat9> llt;
+  Vec9 w_g;
+  const double chi2 = arc_chi2(system, bias_information(options, frame.unit_s), llt, w_g);
+  return chi2 <= chi2_quantile_999(3 * moments.count - 6);
+}
 
 bool is_one_free_flight(std::span<const Measurement> samples, const prediction::FlightModel& model,
                         const RecoveryOptions& options) {
   const std::size_t n = samples.size();
   if (n < 3) return true;
-  std::array<double, RecoveringEstimator::kCapacity> chi2{};
-  if (n > chi2.size() || !suffix_chi2(samples, model, options, chi2)) return false;
-  return chi2[0] <= chi2_quantile_999(3 * static_cast<int>(n) - 6);
-}
-
-namespace {
-
-using Mat12 = Eigen::Matrix<double, 12, 12>;
-using Vec12 = Eigen::Matrix<double, 12, 1>;
-
-// Upper 99.99% quantile of chi-square with 3 degrees of freedom.
-constexpr double kChi2Step9999 = 21.108;
-
-// One sample of the arc fit, whitened once for all candidate change points.
-struct ArcSample {
-  double u = 0.0;  // tau / span
-  Eigen::Matrix3d omega = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d omega_y = Eigen::Vector3d::Zero();
-  double yy = 0.0;
-};
-
-// chi2 of the arc fit plus a change at u_c that acts on the samples before it
-// (index < m): an acceleration step (c (u - u_c)^2 / 2) or a velocity step
-// (d (u - u_c)); continuity of position (and, for the acceleration step, of
-// velocity) at u_c is built into the basis.
-double chi2_with_step(std::span<const ArcSample> samples, std::size_t m, bool acceleration_step,
-                      double bias_information) {
-  const double u_c = samples[m].u;
-  Mat12 H = Mat12::Zero();
-  Vec12 g = Vec12::Zero();
-  double yy = 0.0;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const ArcSample& s = samples[i];
-    const double du = s.u - u_c;
-    const double step = i < m ? (acceleration_step ? 0.5 * du * du : du) : 0.0;
-    const double c[4] = {1.0, s.u, 0.5 * s.u * s.u, step};
-    for (int a = 0; a < 4; ++a) {
-      if (c[a] == 0.0) continue;
-      g.segment<3>(3 * a) += c[a] * s.omega_y;
-      for (int b = 0; b < 4; ++b) {
-        if (c[b] != 0.0) H.block<3, 3>(3 * a, 3 * b) += c[a] * c[b] * s.omega;
-      }
-    }
-    yy += s.yy;
+  const double span = samples.back().t_s - samples.front().t_s;
+  if (!(span > 0.0) || !std::isfinite(span)) return false;
+  const ArcFrame frame{samples.front().t_s, samples.front().p_world, span};
+  const double model_variance = options.model_sigma_m * options.model_sigma_m;
+  ArcMoments moments;
+  Eigen::Matrix3d omega;
+  for (const Measurement& m : samples) {
+    if (!whiten(m, model_variance, omega)) return false;
+    moments.add(m, omega, frame);
   }
-  H.block<3, 3>(6, 6).diagonal().array() += bias_information;
-  const Eigen::LDLT<Mat12> ldlt(H);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
-    return std::numeric_limits<double>::quiet_NaN();
-  return yy - ldlt.solve(g).dot(g);
+  const Eigen::Vector3d v_mean = (samples.back().p_world - samples.front().p_world) / span;
+  return passes_arc_test(moments, frame, model.acceleration(v_mean), options);
 }
 
-}  // namespace
+void YoungFlight::clear(double unit_s) {
+  size_ = 0;
+  valid_ = true;
+  frame_.unit_s = unit_s;
+}
 
-std::size_t samples_to_shed(std::span<const Measurement> samples,
-                            const prediction::FlightModel& model, const RecoveryOptions& options) {
-  const std::size_t n = samples.size();
-  std::array<double, RecoveringEstimator::kCapacity> chi2{};
-  if (n < 4 || n > chi2.size()) return 0;
-  if (!suffix_chi2(samples, model, options, chi2)) return n - 2;
-  const auto passes = [&](std::size_t m) {
-    return chi2[m] <= chi2_quantile_999(3 * static_cast<int>(n - m) - 6);
+void YoungFlight::push(const Measurement& m, double model_variance) {
+  if (size_ == kCapacity) return;
+  if (size_ == 0) {
+    frame_.t0_s = m.t_s;
+    frame_.p0_world = m.p_world;
+  }
+  Eigen::Matrix3d omega;
+  if (!whiten(m, model_variance, omega)) {
+    valid_ = false;
+    omega.setZero();
+  }
+  prefix_[size_ + 1] = prefix_[size_];
+  prefix_[size_ + 1].add(m, omega, frame_);
+  t_s_[size_] = m.t_s;
+  p_world_[size_] = m.p_world;
+  ++size_;
+}
+
+bool YoungFlight::passes(std::size_t first, std::size_t end, const prediction::FlightModel& model,
+                         const RecoveryOptions& options) const {
+  if (end - first < 3) return true;
+  if (!valid_) return false;
+  const double span = t_s_[end - 1] - t_s_[first];
+  if (!(span > 0.0)) return false;
+  const Eigen::Vector3d v_mean = (p_world_[end - 1] - p_world_[first]) / span;
+  return passes_arc_test(moments(first, end), frame_, model.acceleration(v_mean), options);
+}
+
+std::size_t samples_to_shed(const YoungFlight& flight, const prediction::FlightModel& model,
+                            const RecoveryOptions& options, bool test_change_points) {
+  const std::size_t n = flight.size();
+  if (n < 4) return 0;
+  if (!flight.valid()) return n - 2;
+  const ArcFrame& frame = flight.frame();
+  const double span = flight.t_s(n - 1) - flight.t_s(0);
+  if (!(span > 0.0)) return n - 2;
+  const Eigen::Vector3d a_model =
+      model.acceleration(Eigen::Vector3d((flight.p_world(n - 1) - flight.p_world(0)) / span));
+  const double unit2 = frame.unit_s * frame.unit_s;
+  const Eigen::Vector3d a_unit = a_model * unit2;
+  const double bias_info = bias_information(options, frame.unit_s);
+  const auto passes = [&](std::size_t first) {
+    ArcSystem system;
+    normal_equations(flight.moments(first, n), a_unit, system);
+    Eigen::LLT<Mat9> llt;
+    Vec9 w_g;
+    return arc_chi2(system, bias_info, llt, w_g) <=
+           chi2_quantile_999(3 * static_cast<int>(n - first) - 6);
   };
-  if (!passes(0)) {
+  ArcSystem whole;
+  normal_equations(flight.moments(0, n), a_unit, whole);
+  Eigen::LLT<Mat9> llt;
+  Vec9 w_g;  // L^-1 g
+  const double chi2_whole = arc_chi2(whole, bias_info, llt, w_g);
+  if (!(chi2_whole <= chi2_quantile_999(3 * static_cast<int>(n) - 6))) {
     // Not one flight: keep the longest suffix that is (at least the newest 2).
     for (std::size_t m = 1; m + 3 <= n; ++m) {
       if (passes(m)) return m;
     }
     return n - 2;
   }
+  if (!test_change_points) return 0;
   // One flight as a whole; do its oldest samples belong to it? Likelihood
   // ratio of a change (a step in acceleration: a release; in velocity: an
-  // impact) just before sample m against none, 3 dof, per m.
-  const Measurement& newest = samples[n - 1];
-  const double span = newest.t_s - samples[0].t_s;
-  const Eigen::Vector3d a_model =
-      model.acceleration(Eigen::Vector3d((newest.p_world - samples[0].p_world) / span));
-  std::array<ArcSample, RecoveringEstimator::kCapacity> whitened;
-  const double model_variance = options.model_sigma_m * options.model_sigma_m;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Measurement& m = samples[i];
-    const double tau = m.t_s - newest.t_s;
-    const Eigen::Vector3d y = m.p_world - newest.p_world - 0.5 * tau * tau * a_model;
-    Eigen::Matrix3d S = 0.5 * (m.R + m.R.transpose());
-    S.diagonal().array() += model_variance;
-    const Eigen::LLT<Eigen::Matrix3d> llt(S);
-    ArcSample& w = whitened[i];
-    w.u = tau / span;
-    w.omega = llt.solve(Eigen::Matrix3d::Identity());
-    w.omega_y = w.omega * y;
-    w.yy = y.dot(w.omega_y);
-  }
-  const std::span<const ArcSample> arc(whitened.data(), n);
-  const double bias_sigma_scaled = options.accel_bias_sigma * span * span;
-  const double bias_information = 1.0 / (bias_sigma_scaled * bias_sigma_scaled);
+  // impact) acting on the samples before sample m, against none, 3 dof, per m.
+  // The step's column is a combination alpha of the arc's basis on those
+  // samples, so its blocks come from their moments; the drop in chi-square is
+  // r' S^-1 r with the Schur complement of the arc's normal equations,
+  //   W = L^-1 H_arc,step,  S = H_step - W' W,  r = g_step - W' L^-1 g.
+  const Mat9 L_inverse = llt.matrixL().solve(Mat9::Identity());
   std::size_t shed = 0;
   double best = kChi2Step9999;
   const std::size_t max_shed = std::min(static_cast<std::size_t>(options.max_shed_samples), n - 4);
+  ArcSystem before;
   for (std::size_t m = 1; m <= max_shed; ++m) {
+    normal_equations(flight.moments(0, m), a_unit, before);
+    const double u_c = (flight.t_s(m) - frame.t0_s) / frame.unit_s;
     for (const bool acceleration_step : {true, false}) {
-      const double drop = chi2[0] - chi2_with_step(arc, m, acceleration_step, bias_information);
+      // c_step(u) = sum_b alpha_b c_b(u), basis c = (1, u, u^2 / 2).
+      const Eigen::Vector3d alpha = acceleration_step ? Eigen::Vector3d(0.5 * u_c * u_c, -u_c, 1.0)
+                                                      : Eigen::Vector3d(-u_c, 1.0, 0.0);
+      Mat93 H_theta_step = Mat93::Zero();
+      Eigen::Vector3d g_step = Eigen::Vector3d::Zero();
+      for (int b = 0; b < 3; ++b) {
+        if (alpha[b] == 0.0) continue;
+        H_theta_step += alpha[b] * before.H.middleCols<3>(3 * b);
+        g_step += alpha[b] * before.g.segment<3>(3 * b);
+      }
+      Eigen::Matrix3d H_step = Eigen::Matrix3d::Zero();
+      for (int a = 0; a < 3; ++a) H_step += alpha[a] * H_theta_step.middleRows<3>(3 * a);
+      const Mat93 W = L_inverse.lazyProduct(H_theta_step);  // L_inverse is lower triangular
+      const Eigen::Matrix3d S = H_step - W.transpose().lazyProduct(W);
+      const Eigen::Vector3d r = g_step - W.transpose() * w_g;
+      const Eigen::LLT<Eigen::Matrix3d> s_llt(0.5 * (S + S.transpose()));
+      if (s_llt.info() != Eigen::Success) continue;
+      const double drop = r.dot(s_llt.solve(r));
       if (drop > best) {
         best = drop;
         shed = m;
@@ -230,19 +270,31 @@ std::span<const Measurement> RecoveringEstimator::Ring::newest(
 
 RecoveringEstimator::RecoveringEstimator(std::unique_ptr<Estimator> inner,
                                          const EstimatorConfig& config)
-    : inner_(std::move(inner)), options_(config.common.recovery), model_(config.common.model) {}
+    : inner_(std::move(inner)), options_(config.common.recovery), model_(config.common.model) {
+  clear_flight();
+}
+
+void RecoveringEstimator::push_flight(const Measurement& m) {
+  flight_.push(m);
+  young_.push(m, options_.model_sigma_m * options_.model_sigma_m);
+}
+
+void RecoveringEstimator::clear_flight() {
+  flight_.clear();
+  young_.clear(options_.young_span_s > 0.0 ? options_.young_span_s : 0.1);
+}
 
 void RecoveringEstimator::reset() {
   inner_->reset();
-  flight_.clear();
+  clear_flight();
   rejected_.clear();
   flight_count_ = 0;
 }
 
 void RecoveringEstimator::start_flight(const Measurement& m) {
-  flight_.clear();
+  clear_flight();
   rejected_.clear();
-  flight_.push(m);
+  push_flight(m);
   flight_count_ = 1;
   flight_start_s_ = m.t_s;
 }
@@ -252,7 +304,7 @@ UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run)
   if (run.data() != replay_.data()) std::copy(run.begin(), run.end(), replay_.begin());
   const std::span<const Measurement> samples(replay_.data(), run.size());
   inner_->reset();
-  flight_.clear();
+  clear_flight();
   rejected_.clear();
   flight_count_ = 0;
   UpdateResult result;
@@ -260,7 +312,7 @@ UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run)
     result = inner_->update(m);
     if (accepted(result.status)) {
       if (flight_count_ == 0) flight_start_s_ = m.t_s;
-      flight_.push(m);
+      push_flight(m);
       ++flight_count_;
     }
   }
@@ -269,11 +321,11 @@ UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run)
     // solve that failed): keep only that sample as the first of the flight, so
     // the estimate is never older than the sample a kReset accepted.
     inner_->reset();
-    flight_.clear();
+    clear_flight();
     flight_count_ = 0;
     result = inner_->update(samples.back());
     if (!accepted(result.status)) return result;
-    flight_.push(samples.back());
+    push_flight(samples.back());
     flight_count_ = 1;
     flight_start_s_ = samples.back().t_s;
   }
@@ -306,7 +358,7 @@ UpdateResult RecoveringEstimator::restart_on_run(std::span<const Measurement> ru
           return restart_from(std::span<const Measurement>(replay_.data(), run.size()));
         }
         if (accepted(result.status)) {
-          flight_.push(replay_[i]);
+          push_flight(replay_[i]);
           ++flight_count_;
         }
       }
@@ -345,7 +397,7 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
     start_flight(measurement);
     return result;
   }
-  flight_.push(measurement);
+  push_flight(measurement);
   ++flight_count_;
   // Rule 1 for estimators without a gate: the arc test plays the gate.
   if (std::isnan(result.gate) && flight_.size() >= 3) {
@@ -364,17 +416,21 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
   // Rule 2: a young flight sheds the samples that do not belong to it.
   const bool young = flight_count_ <= static_cast<std::size_t>(options_.young_samples) &&
                      measurement.t_s - flight_start_s_ <= options_.young_span_s;
-  if (young && flight_count_ >= 4) {
-    const auto all = flight_.newest(flight_count_, scratch_);
-    std::size_t shed = samples_to_shed(all, model_, options_);
+  if (young && flight_count_ >= 4 && young_.size() == flight_count_) {
+    const bool change_points = flight_count_ <= kChangePointEverySampleUpTo ||
+                               flight_count_ % kChangePointPeriodAfter == 0;
+    std::size_t shed = samples_to_shed(young_, model_, options_, change_points);
     // The start window: the flight's first start_window samples must be one
     // free flight by themselves (the offline segmentation's start rule).
     const auto window = static_cast<std::size_t>(options_.start_window);
-    while (all.size() - shed >= window &&
-           !is_one_free_flight(all.subspan(shed, window), model_, options_)) {
+    while (flight_count_ - shed >= window &&
+           !young_.passes(shed, shed + window, model_, options_)) {
       ++shed;
     }
-    if (shed > 0) return restart_from(all.subspan(std::min(shed, all.size() - 2)));
+    if (shed > 0) {
+      const auto all = flight_.newest(flight_count_, scratch_);
+      return restart_from(all.subspan(std::min(shed, all.size() - 2)));
+    }
   }
   return result;
 }

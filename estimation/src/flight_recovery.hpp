@@ -27,13 +27,14 @@
 //      was overconfident rather than facing a new flight: the run is let
 //      through its gate (Estimator::update_without_gate; the same flight
 //      continues); if the estimator cannot absorb it (kNumericalFailure, its
-//      state kept), the flight restarts from the run after all. Estimators without a gate (paper-queue,
-//      which leaves UpdateResult::gate NaN) have their accepted samples tested
+//      state kept), the flight restarts from the run after all. Estimators without a gate
+//      (paper-queue, which leaves UpdateResult::gate NaN) have their accepted samples tested
 //      instead: a sample that fails the arc test with the flight's last
 //      monitor_samples samples counts as rejected for this rule.
 //   2. young flight: while the current flight holds at most young_samples
 //      samples within young_span_s of its first, every accepted sample (from
-//      the 4th) re-tests all of them. If they fail the arc test as a whole, the
+//      the 4th) re-tests all of them (the change-point test below on the
+//      schedule of kChangePointEverySampleUpTo). If they fail the arc test as a whole, the
 //      estimator restarts from the longest passing suffix (at least 3 samples,
 //      else the newest 2). If they pass, a change-point test asks whether the
 //      oldest m <= max_shed_samples belong to the flight: the arc fit is
@@ -48,6 +49,10 @@
 //      flight's first start_window samples must pass the arc test by
 //      themselves (the offline segmentation's start rule, segmentation.hpp
 //      step 1); the oldest are shed until they do.
+// Each sample is whitened once as it joins the flight, and prefix sums of the
+// fit's moments (ArcMoments) make the test of any run of a young flight O(1);
+// a change-point candidate costs a Schur complement of the arc's factorised
+// normal equations, not a fit of its own.
 // A restart returns kReset; Estimate::track_start_s is then the first sample
 // of the run. Steady state (an old flight, accepted samples) costs a copy of
 // the sample into a ring; nothing allocates after construction.
@@ -58,20 +63,94 @@
 #include <span>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "intercept/estimation/estimator.hpp"
 #include "intercept/estimation/estimator_config.hpp"
 #include "intercept/prediction/flight_model.hpp"
 
 namespace intercept::estimation::detail {
 
-class RecoveringEstimator;
+/// The arc test's whitening of a sample: omega = (sym(R) + model_sigma_m^2 I)^-1.
+bool whiten(const Measurement& m, double model_variance, Eigen::Matrix3d& omega);
 
-/// The arc test above. `samples` in time order, at most kCapacity (32).
+/// Where the arc test's sums are taken: u = (t - t0_s) / unit_s, z = p - p0_world.
+struct ArcFrame {
+  double t0_s = 0.0;
+  Eigen::Vector3d p0_world = Eigen::Vector3d::Zero();
+  double unit_s = 1.0;
+};
+
+/// Sums of whitened samples, all the arc fit needs of them:
+///   M_k = sum u^k omega (k = 0..4),  N_k = sum u^k omega z (k = 0..2),  Q = sum z' omega z.
+/// The sums of a run of samples are differences of prefix sums (minus).
+struct ArcMoments {
+  ArcMoments();
+  void add(const Measurement& m, const Eigen::Matrix3d& omega, const ArcFrame& frame);
+  ArcMoments minus(const ArcMoments& earlier) const;
+  std::array<Eigen::Matrix3d, 5> M;
+  std::array<Eigen::Vector3d, 3> N;
+  double Q = 0.0;
+  int count = 0;
+};
+
+/// The arc test above on samples given by their moments; a_model is the flight
+/// model's acceleration at their mean velocity [m/s^2].
+bool passes_arc_test(const ArcMoments& moments, const ArcFrame& frame,
+                     const Eigen::Vector3d& a_model, const RecoveryOptions& options);
+
+/// The arc test above. `samples` in time order.
 bool is_one_free_flight(std::span<const Measurement> samples, const prediction::FlightModel& model,
                         const RecoveryOptions& options);
-/// Rule 2: how many of the oldest samples of a young flight to shed (0: none).
-std::size_t samples_to_shed(std::span<const Measurement> samples,
-                            const prediction::FlightModel& model, const RecoveryOptions& options);
+
+/// The current flight's first kCapacity samples, whitened once as they come,
+/// with prefix sums of their moments: rule 2 tests any run of them in O(1).
+class YoungFlight {
+ public:
+  static constexpr std::size_t kCapacity = 32;
+  /// unit_s: the frame's time unit (young_span_s), for conditioning.
+  void clear(double unit_s);
+  /// Appends a sample; past kCapacity samples the flight is not young and the
+  /// sample is not kept.
+  void push(const Measurement& m, double model_variance);
+  std::size_t size() const { return size_; }
+  /// False once a sample could not be whitened.
+  bool valid() const { return valid_; }
+  const ArcFrame& frame() const { return frame_; }
+  double t_s(std::size_t i) const { return t_s_[i]; }
+  const Eigen::Vector3d& p_world(std::size_t i) const { return p_world_[i]; }
+  /// Moments of samples [first, end).
+  ArcMoments moments(std::size_t first, std::size_t end) const {
+    return prefix_[end].minus(prefix_[first]);
+  }
+  /// The arc test on samples [first, end), the model at their mean velocity.
+  bool passes(std::size_t first, std::size_t end, const prediction::FlightModel& model,
+              const RecoveryOptions& options) const;
+
+ private:
+  ArcFrame frame_;
+  std::array<ArcMoments, kCapacity + 1> prefix_;
+  std::array<double, kCapacity> t_s_{};
+  std::array<Eigen::Vector3d, kCapacity> p_world_;
+  std::size_t size_ = 0;
+  bool valid_ = true;
+};
+
+/// Rule 2's change-point test runs at every sample of a flight's first
+/// kChangePointEverySampleUpTo, then at every kChangePointPeriodAfter-th: its
+/// power to see a change among the oldest samples comes from the samples after
+/// the change, so a strong change (a release, an impact) is seen early and a
+/// later test can only find a weaker one, for which a few frames more matter
+/// little. This bounds what the rule costs a young flight (BM_Update against
+/// BM_UpdateWithoutRecovery in intercept_bench); the flight-recovery tests and
+/// the online table in README are measured with it.
+inline constexpr std::size_t kChangePointEverySampleUpTo = 12;
+inline constexpr std::size_t kChangePointPeriodAfter = 4;
+
+/// Rule 2: how many of the oldest samples of a young flight to shed (0: none);
+/// the change-point test only when test_change_points.
+std::size_t samples_to_shed(const YoungFlight& flight, const prediction::FlightModel& model,
+                            const RecoveryOptions& options, bool test_change_points);
 
 class RecoveringEstimator final : public Estimator {
  public:
@@ -106,6 +185,8 @@ class RecoveringEstimator final : public Estimator {
   };
 
   UpdateResult restart_from(std::span<const Measurement> run);
+  void push_flight(const Measurement& m);
+  void clear_flight();
   UpdateResult restart_on_run(std::span<const Measurement> run);
   void start_flight(const Measurement& m);
 
@@ -113,6 +194,7 @@ class RecoveringEstimator final : public Estimator {
   RecoveryOptions options_;
   prediction::FlightModel model_;
   Ring flight_;                   // the current flight's samples (the newest kCapacity)
+  YoungFlight young_;             // and its first kCapacity, for rule 2
   Ring rejected_;                 // the current run of rejected samples
   std::size_t flight_count_ = 0;  // samples in the current flight (not capped)
   double flight_start_s_ = 0.0;

@@ -1,5 +1,8 @@
 // BM_Update/<estimator>: the cost of one accepted Estimator::update in steady
 // state, for the recursive estimators (paper-queue, ekf-*, ukf-drag).
+// BM_UpdateWithoutRecovery/<estimator>: the same with the shared recovery
+// (RecoveryOptions::enabled = false) switched off, so the pair shows what the
+// recovery costs.
 //
 // The measurement stream (2 s of a throw at 200 Hz, 2 mm noise, truth from
 // each estimator's own model so the gate accepts it) is computed before the
@@ -36,9 +39,11 @@ std::vector<Measurement> stream_for(const std::string& estimator_name) {
   return intercept::bench::noisy_stream(truth, start, 401);
 }
 
-void BM_Update(benchmark::State& state, const std::string& estimator_name) {
+void BM_Update(benchmark::State& state, const std::string& estimator_name, bool recovery) {
   const std::vector<Measurement> stream = stream_for(estimator_name);
-  const auto estimator = intercept::estimation::make_estimator(estimator_name);
+  intercept::estimation::EstimatorConfig config;
+  config.common.recovery.enabled = recovery;
+  const auto estimator = intercept::estimation::make_estimator(estimator_name, config);
   intercept::bench::time_updates(state, *estimator, stream, kWarmup);
 }
 
@@ -46,7 +51,9 @@ void BM_Update(benchmark::State& state, const std::string& estimator_name) {
   for (const char* name :
        {"paper-queue", "ekf-ballistic", "ekf-drag", "ekf-drag-k", "ekf-drag-magnus", "ukf-drag"}) {
     benchmark::RegisterBenchmark((std::string("BM_Update/") + name).c_str(), BM_Update,
-                                 std::string(name));
+                                 std::string(name), true);
+    benchmark::RegisterBenchmark((std::string("BM_UpdateWithoutRecovery/") + name).c_str(),
+                                 BM_Update, std::string(name), false);
   }
   return true;
 }();
