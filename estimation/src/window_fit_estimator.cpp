@@ -10,7 +10,8 @@
 //      (kOutlier). A run of rejections that agree with each other restarts the
 //      flight from them: the shared recovery mechanism (flight_recovery.hpp)
 //      the registry wraps every estimator in;
-//   3. fit the window (window_s, max_frames) warm-started from the previous
+//   3. fit the window (window_s for ceres-drag-magnus, drag_window_s for
+//      ceres-drag; max_frames) warm-started from the previous
 //      solution propagated to the new time (a polynomial guess the first time);
 //   4. a fit that does not converge, is not finite or has no covariance leaves
 //      everything as before (kNumericalFailure): the measurement is dropped;
@@ -205,8 +206,9 @@ class WindowFitEstimator final : public Estimator {
   std::span<const detail::WhitenedMeasurement> current_window() {
     const double t_new = buffer_.back().t_s;
     std::size_t first = begin_;
-    if (options_.window_s > 0.0) {
-      while (first + 1 < buffer_.size() && buffer_[first].t_s < t_new - options_.window_s - 1e-9) {
+    const double window_s = fit_spin_ ? options_.window_s : options_.drag_window_s;
+    if (window_s > 0.0) {
+      while (first + 1 < buffer_.size() && buffer_[first].t_s < t_new - window_s - 1e-9) {
         ++first;
       }
     }

@@ -166,6 +166,7 @@ TEST(CeresDrag, EstimateLayoutAndPredictorHandOff) {
 TEST(CeresDrag, SlidingWindowEqualsABatchFitOfTheLastFrames) {
   // GIVEN ceres-drag with a 30-frame window and a 0.3 s track (61 frames)
   EstimatorConfig config;
+  config.window_fit.drag_window_s = 0.0;
   config.window_fit.max_frames = 30;
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(4, 0.3));
   const auto estimator = make_estimator("ceres-drag", config);
@@ -189,17 +190,20 @@ TEST(CeresDrag, SlidingWindowEqualsABatchFitOfTheLastFrames) {
   EXPECT_NEAR(*estimate->drag_k, batch.drag_k, 0.05 * std::sqrt(batch.covariance(6, 6)));
   EXPECT_NEAR(estimate->covariance(6, 6), batch.covariance(6, 6), 0.01 * batch.covariance(6, 6));
   // AND a window that long sees far less of k than the whole flight does
-  const auto whole = make_estimator("ceres-drag");
+  EstimatorConfig whole_flight;
+  whole_flight.window_fit.drag_window_s = 0.0;
+  const auto whole = make_estimator("ceres-drag", whole_flight);
   const std::optional<Estimate> whole_estimate = run(*whole, track.measurements);
   ASSERT_TRUE(whole_estimate.has_value());
   EXPECT_GT(estimate->covariance(6, 6), 2.0 * whole_estimate->covariance(6, 6));
 }
 
 TEST(CeresDrag, WindowSecondsLimitsTheWindow) {
-  // GIVEN window_s = 0.1 s versus max_frames = 21 (the same frames at 200 Hz)
+  // GIVEN drag_window_s = 0.1 s versus max_frames = 21 (the same frames at 200 Hz)
   EstimatorConfig by_time;
-  by_time.window_fit.window_s = 0.1;
+  by_time.window_fit.drag_window_s = 0.1;
   EstimatorConfig by_frames;
+  by_frames.window_fit.drag_window_s = 0.0;
   by_frames.window_fit.max_frames = 21;
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(5, 0.25));
   // WHEN both run over the track

@@ -93,8 +93,18 @@ struct KalmanOptions {
 
 /// ceres-drag, ceres-drag-magnus: sliding-window nonlinear least squares.
 struct WindowFitOptions {
-  /// Window length [s]; 0 = the whole free flight so far.
+  /// ceres-drag-magnus: window length [s]; 0 = the whole free flight so far.
+  /// (2-fold cross-validation over pam-o80 tracks, odd / even files, observe
+  /// 0.1 / 0.2 / 0.3 s: 0.15 s and 0.25 s each won one fold, both by less than
+  /// 1 mm over the whole flight, so the whole flight stays.)
   double window_s = 0.0;
+  /// ceres-drag: window length [s]; 0 = the whole free flight so far. Its model
+  /// leaves the Magnus force out, so an old sample pulls the fit off the curved
+  /// path. 0.065 s by 2-fold cross-validation over pam-o80 tracks (odd / even
+  /// files; mean of the median errors at observe 0.1 / 0.2 / 0.3 s, horizon
+  /// 0.15 s, over 0.03 ... 0.25 s and the whole flight): both folds chose it,
+  /// 12.3 / 11.3 mm against 16.9 / 17.6 mm for the whole flight.
+  double drag_window_s = 0.065;
   /// Hard cap on the frames in the window (oldest dropped first); 0 = no cap.
   int max_frames = 0;
   /// Fewest measurements before the first fit.
