@@ -15,6 +15,9 @@ option(INTERCEPT_WARNINGS_AS_ERRORS "Treat warnings in intercept's own code as e
 set(INTERCEPT_SANITIZE "" CACHE STRING
     "Sanitizers for every intercept target, e.g. address;undefined (clang or GCC); empty: none")
 option(INTERCEPT_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+set(INTERCEPT_WITH_PYTHON "AUTO" CACHE STRING
+    "The Python package (python/): AUTO builds it when Debian's pybind11 and /usr/bin/python3 are found, ON requires them, OFF skips it (needs INTERCEPT_BUILD_TOOLS)")
+set_property(CACHE INTERCEPT_WITH_PYTHON PROPERTY STRINGS AUTO ON OFF)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -38,6 +41,14 @@ if(INTERCEPT_BUILD_TOOLS)
   find_package(CLI11 REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   add_subdirectory(tools)
+endif()
+
+# The Python package: the extension calls the command bodies of intercept_cli (tools/).
+set(INTERCEPT_HAS_PYTHON OFF)
+if(INTERCEPT_BUILD_TOOLS AND NOT INTERCEPT_WITH_PYTHON STREQUAL "OFF")
+  add_subdirectory(python)  # sets INTERCEPT_HAS_PYTHON
+elseif(INTERCEPT_WITH_PYTHON STREQUAL "ON")
+  message(FATAL_ERROR "INTERCEPT_WITH_PYTHON=ON needs INTERCEPT_BUILD_TOOLS=ON")
 endif()
 
 if(INTERCEPT_BUILD_TESTS)

@@ -11,6 +11,7 @@ packages=(
   libpcl-dev
   clang-14 libclang-rt-14-dev llvm-14 python3  # scripts/sanitize.sh, scripts/fuzz.sh
   jupyter-nbconvert python3-ipykernel python3-matplotlib python3-numpy python3-pandas  # notebooks
+  pybind11-dev python3-dev python3-pytest python3-distributed  # python/ and tests/python
 )
 
 missing=()

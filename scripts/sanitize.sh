@@ -3,7 +3,9 @@
 # (every intercept target; -O2, line tables; UBSan skips third-party headers:
 # cmake/sanitizer-ignorelist.txt) in build-asan/ and runs the whole test suite
 # there (unit, integration, CLI, consumer, and the fuzz targets' short seed
-# runs; not the notebooks and the campaign tests, which the normal suite executes, nor the benchmark).
+# runs; not the notebooks and the campaign tests, which the normal suite executes, nor the benchmark
+# and the Python package: an ASan-instrumented extension would need the ASan runtime preloaded
+# into the interpreter).
 # The same tree carries libFuzzer's coverage instrumentation and the fuzz
 # executables, which scripts/fuzz.sh runs. About 10 min to build and 8 min
 # to test on the 2-core machine.
@@ -34,7 +36,8 @@ fi
 start=$(date +%s)
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
-  "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON -DINTERCEPT_BUILD_BENCH=OFF
+  "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON -DINTERCEPT_BUILD_BENCH=OFF \
+  -DINTERCEPT_WITH_PYTHON=OFF
 cmake --build "$build" -j"$(nproc)"
 echo "sanitize: build took $(( $(date +%s) - start )) s"
 [ "$build_only" -eq 1 ] && exit 0

@@ -12,6 +12,8 @@ add_library(intercept_cli STATIC
   intercept/cmd_compare.cpp
   intercept/cmd_study.cpp)
 target_include_directories(intercept_cli PUBLIC intercept)
+# PIC: the Python extension (python/) links it into a shared module.
+set_target_properties(intercept_cli PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(intercept_cli PUBLIC intercept::prediction intercept::estimation
                                            intercept::detection intercept::planning intercept::sim
                                            CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -12,7 +12,9 @@
 
 namespace intercept::cli {
 
-int run(int argc, const char* const* argv) {
+int run(int argc, const char* const* argv) { return run(argc, argv, std::cout, std::cerr); }
+
+int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
   CLI::App app{
       "intercept: estimate, predict and intercept a thrown ball seen by a UAV depth camera",
       "intercept"};
@@ -26,27 +28,27 @@ int run(int argc, const char* const* argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
+    out << app.help();
     return 0;
   } catch (const CLI::CallForAllHelp&) {
-    std::cout << app.help("", CLI::AppFormatMode::All);
+    out << app.help("", CLI::AppFormatMode::All);
     return 0;
   } catch (const CLI::CallForVersion&) {
-    std::cout << "intercept 0.1.0\n";
+    out << "intercept 0.1.0\n";
     return 0;
   } catch (const CLI::ParseError& e) {
-    std::cerr << "error: " << e.what() << " (see intercept --help)\n";
+    err << "error: " << e.what() << " (see intercept --help)\n";
     return 2;
   }
   try {
     for (const auto& command : commands) {
-      if (command.app->parsed()) return command.run();
+      if (command.app->parsed()) return command.run(out);
     }
   } catch (const Error& e) {
-    std::cerr << "error: " << e.what() << "\n";
+    err << "error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
+    err << "error: " << e.what() << "\n";
     return 1;
   }
   return 1;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <iosfwd>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,19 +15,30 @@
 #include "intercept/estimation/evaluation.hpp"
 #include "intercept/estimation/flight_prior.hpp"
 #include "intercept/estimation/segmentation.hpp"
+#include "intercept/prediction/predictor.hpp"
+
+namespace intercept::detection {
+struct Detection;
+}  // namespace intercept::detection
 
 namespace intercept::cli {
 
-/// A subcommand: its CLI11 app (options bound) and what runs it. run() returns
-/// the exit code; bad input is reported by throwing intercept::Error (exit 2).
+/// A subcommand: its CLI11 app (options bound) and what runs it. run(os) writes
+/// the command's stream output (every --json document) to `os` and returns the
+/// exit code; bad input is reported by throwing intercept::Error (exit 2).
+/// Text tables printed with printf and the notes on stderr do not go to `os`.
 struct Command {
   CLI::App* app = nullptr;
-  std::function<int()> run;
+  std::function<int(std::ostream&)> run;
 };
 
 /// Parses argv (argv[0] is the program name) and runs the chosen command;
 /// returns the exit code (0, 1 or 2, see cli_app.cpp). Never throws.
 int run(int argc, const char* const* argv);
+/// The same, the command's stream output (help, --json documents) to `out` and the
+/// "error: ..." line of a failure to `err`. Reentrant: the Python package runs
+/// commands from several threads at once through this overload.
+int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
 
 // One function per command, each in its own cmd_*.cpp.
 Command add_list_command(CLI::App& root);
@@ -81,6 +93,35 @@ CLI::Validator unsigned_integer();
 /// (!uses_flight_prior; "oracle", not in the registry, gets none).
 std::optional<estimation::FlightPrior> read_prior_option(const std::string& path,
                                                          const std::vector<std::string>& names);
+
+/// The options of `predict` (defaults: the paper's ball and air, ARCHITECTURE.md).
+struct PredictArgs {
+  std::string position = "0,0,2";
+  std::string velocity = "4,0,3";
+  std::string spin = "0,0,0";
+  std::string integrator = "rk4";
+  double dt = 1e-3;
+  std::string drag = "morrison";
+  std::string until = "ground";
+  double mass = prediction::BallParameters{}.mass_kg;
+  double diameter = prediction::BallParameters{}.diameter_m;
+  double air_density = prediction::AirParameters{}.density_kg_m3;
+  double viscosity = prediction::AirParameters{}.kinematic_viscosity_m2_s;
+  double gravity = prediction::AirParameters{}.gravity_m_s2;
+  double magnus = 1.0;
+  double tolerance = 1e-9;
+  double max_horizon = 10.0;
+  bool max_horizon_given = false;
+  bool path = false;
+  bool json = false;
+};
+/// The predictor `predict` runs for these options (position, velocity, spin, path
+/// and json aside); throws intercept::Error naming the flag of a bad value.
+prediction::Predictor make_predictor(const PredictArgs& args);
+
+/// One entry of `detect --json`'s "detections" without its "file": found, status,
+/// centroid, center (camera frame [m], null when not found), points, confidence.
+nlohmann::json detection_to_json(const detection::Detection& detection);
 
 nlohmann::json to_json(const Eigen::Vector3d& v);
 nlohmann::json to_json(const Eigen::MatrixXd& m);  ///< row-major nested arrays

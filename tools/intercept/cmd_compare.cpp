@@ -115,7 +115,7 @@ sim::TrialResult trial_from_json(const nlohmann::json& j, const std::string& whe
 }
 
 void print_rows(const std::vector<sim::CampaignRow>& rows, bool json,
-                const nlohmann::json& campaign) {
+                const nlohmann::json& campaign, std::ostream& os) {
   nlohmann::json out = {{"campaign", campaign}, {"rows", nlohmann::json::array()}};
   for (const auto& row : rows) {
     out["rows"].push_back(
@@ -134,7 +134,7 @@ void print_rows(const std::vector<sim::CampaignRow>& rows, bool json,
          {"faults", row.faults}});
   }
   if (json) {
-    std::cout << out.dump(2) << "\n";
+    os << out.dump(2) << "\n";
     return;
   }
   std::printf("%-8s %-18s %-14s %6s %8s %15s %10s %10s %12s\n", "scenario", "estimator", "planner",
@@ -158,7 +158,7 @@ void print_progress(std::size_t done, std::size_t total) {
   std::fflush(stderr);
 }
 
-int run_compare(const CompareArgs& args) {
+int run_compare(const CompareArgs& args, std::ostream& os) {
   // Upper bounds: a campaign's trial keys are held in memory (1e6 per combination is
   // ~100 MB), and more threads than this is a typo.
   constexpr int kMaxTrials = 1000000;
@@ -227,8 +227,7 @@ int run_compare(const CompareArgs& args) {
   }
   if (shard.count > 1) {
     if (args.json) {
-      std::cout << nlohmann::json({{"campaign", campaign}, {"trials", results.size()}}).dump(2)
-                << "\n";
+      os << nlohmann::json({{"campaign", campaign}, {"trials", results.size()}}).dump(2) << "\n";
     } else {
       std::printf("shard %d/%d: %zu trials done%s\n", shard.index, shard.count, results.size(),
                   args.out_dir.empty() ? " (no --out: nothing kept for merge)"
@@ -238,11 +237,11 @@ int run_compare(const CompareArgs& args) {
     return 0;
   }
   campaign.erase("shard");
-  print_rows(sim::summarize(spec, results), args.json, campaign);
+  print_rows(sim::summarize(spec, results), args.json, campaign, os);
   return 0;
 }
 
-int run_merge(const MergeArgs& args) {
+int run_merge(const MergeArgs& args, std::ostream& os) {
   std::optional<sim::CampaignSpec> spec;
   std::string fingerprint;
   int count = 0;
@@ -305,7 +304,7 @@ int run_merge(const MergeArgs& args) {
     throw Error("merge: " + std::to_string(seen.size()) + " of " + std::to_string(count) +
                 " shards given");
   }
-  print_rows(sim::summarize(*spec, results), args.json, spec_to_json(*spec));
+  print_rows(sim::summarize(*spec, results), args.json, spec_to_json(*spec), os);
   return 0;
 }
 
@@ -354,7 +353,7 @@ Command add_compare_command(CLI::App& root) {
                 "Drop the per-scenario hover baseline row (estimator null)");
   app->add_option("--out", args->out_dir, "Write DIR/campaign.json (every trial's result)");
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_compare(*args); }};
+  return {app, [args](std::ostream& os) { return run_compare(*args, os); }};
 }
 
 Command add_merge_command(CLI::App& root) {
@@ -364,7 +363,7 @@ Command add_merge_command(CLI::App& root) {
       "Combine the --out directories of the shards of one compare campaign into its table");
   app->add_option("dirs", args->dirs, "The shards' --out directories")->required();
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_merge(*args); }};
+  return {app, [args](std::ostream& os) { return run_merge(*args, os); }};
 }
 
 }  // namespace intercept::cli

@@ -21,7 +21,22 @@ struct DetectArgs {
   bool json = false;
 };
 
-int run_detect(const DetectArgs& args) {
+}  // namespace
+
+nlohmann::json detection_to_json(const detection::Detection& d) {
+  nlohmann::json entry;
+  entry["found"] = d.found();
+  entry["status"] = detection::to_string(d.status);
+  entry["centroid"] = d.found() ? to_json(d.centroid_camera) : nlohmann::json(nullptr);
+  entry["center"] = d.found() ? to_json(d.center_camera) : nlohmann::json(nullptr);
+  entry["points"] = d.points;
+  entry["confidence"] = d.confidence;
+  return entry;
+}
+
+namespace {
+
+int run_detect(const DetectArgs& args, std::ostream& os) {
   const detection::DetectorOptions options = args.config.empty()
                                                  ? detection::DetectorOptions{}
                                                  : detection::read_detector_config(args.config);
@@ -31,14 +46,8 @@ int run_detect(const DetectArgs& args) {
   for (const std::string& file : args.clouds) {
     const detection::ColoredCloud cloud = detection::read_pcd(file);
     const detection::Detection d = detector.detect(cloud);
-    nlohmann::json entry;
+    nlohmann::json entry = detection_to_json(d);
     entry["file"] = file;
-    entry["found"] = d.found();
-    entry["status"] = detection::to_string(d.status);
-    entry["centroid"] = d.found() ? to_json(d.centroid_camera) : nlohmann::json(nullptr);
-    entry["center"] = d.found() ? to_json(d.center_camera) : nlohmann::json(nullptr);
-    entry["points"] = d.points;
-    entry["confidence"] = d.confidence;
     out["detections"].push_back(entry);
     if (args.json) continue;
     if (d.found()) {
@@ -56,7 +65,7 @@ int run_detect(const DetectArgs& args) {
                   detection::to_string(d.status), d.color_points);
     }
   }
-  if (args.json) std::cout << out.dump(2) << "\n";
+  if (args.json) os << out.dump(2) << "\n";
   return 0;
 }
 
@@ -76,7 +85,7 @@ Command add_detect_command(CLI::App& root) {
                   "Detector config (JSON: thresholds, fringe filter, ball radius, depth noise)")
       ->type_name("FILE");
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_detect(*args); }};
+  return {app, [args](std::ostream& os) { return run_detect(*args, os); }};
 }
 
 }  // namespace intercept::cli

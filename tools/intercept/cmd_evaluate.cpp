@@ -72,7 +72,7 @@ void print_online_results(const EvaluateArgs& args,
 // --online: every whole track streamed through every estimator
 // (online_evaluation.hpp); the segmentation is only the scorer's truth. The
 // track is held whole (online evaluation needs its segments before scoring).
-int run_evaluate_online(const EvaluateArgs& args) {
+int run_evaluate_online(const EvaluateArgs& args, std::ostream& os) {
   estimation::OnlineEvaluationOptions options;
   if (args.observe_option != nullptr && args.observe_option->count() > 0) {
     if (!(std::isfinite(args.observe) && args.observe >= 0.0)) {
@@ -183,11 +183,11 @@ void print_online_results(const EvaluateArgs& args,
               : "");
     }
   }
-  if (args.json) std::cout << out.dump(2) << "\n";
+  if (args.json) os << out.dump(2) << "\n";
 }
 
-int run_evaluate(const EvaluateArgs& args) {
-  if (args.online) return run_evaluate_online(args);
+int run_evaluate(const EvaluateArgs& args, std::ostream& os) {
+  if (args.online) return run_evaluate_online(args, os);
   if (args.observe_option == nullptr || args.observe_option->count() == 0) {
     throw Error("--observe: required (optional only with --online)");
   }
@@ -304,7 +304,7 @@ int run_evaluate(const EvaluateArgs& args) {
           r.failed > 0 ? ("  (" + std::to_string(r.failed) + " without an estimate)").c_str() : "");
     }
   }
-  if (args.json) std::cout << out.dump(2) << "\n";
+  if (args.json) os << out.dump(2) << "\n";
   return 0;
 }
 
@@ -342,7 +342,7 @@ Command add_evaluate_command(CLI::App& root) {
                   "the estimators that estimate them")
       ->type_name("PRIOR.json");
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_evaluate(*args); }};
+  return {app, [args](std::ostream& os) { return run_evaluate(*args, os); }};
 }
 
 }  // namespace intercept::cli

@@ -68,16 +68,16 @@ void fit_file(const FitArgs& args, const std::string& path, const estimation::Re
               const estimation::ReadOptions& read_options,
               const estimation::SegmentationOptions& segmentation,
               const estimation::TrajectoryFitOptions& fit_options, const std::string& indent,
-              std::vector<estimation::PriorSample>& prior_samples) {
+              std::vector<estimation::PriorSample>& prior_samples, std::ostream& os) {
   estimation::PlausibilityOptions plausibility;
   plausibility.model = fit_options.model;
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open the track file");
   estimation::TrackReader reader(in, path, read_options);
   if (args.json) {
-    std::cout << indent << "{\n"
-              << indent << "  \"track\": " << nlohmann::json(path).dump() << ",\n"
-              << indent << "  \"segments\": [";
+    os << indent << "{\n"
+       << indent << "  \"track\": " << nlohmann::json(path).dump() << ",\n"
+       << indent << "  \"segments\": [";
   } else {
     std::printf("track %s: %zu samples, model %s\n", path.c_str(), stats.rows_read,
                 args.model.c_str());
@@ -131,7 +131,7 @@ void fit_file(const FitArgs& args, const std::string& path, const estimation::Re
         entry["covariance"] = to_json(fit.covariance);
         entry["ballistic"] = plausible.ballistic;
         if (!plausible.ballistic) entry["reason"] = plausible.reason;
-        std::cout << (s == 0 ? "\n    " : ",\n    ") << indent << entry.dump();
+        os << (s == 0 ? "\n    " : ",\n    ") << indent << entry.dump();
       } else {
         char v0[64];
         char spin[64] = "-";
@@ -151,7 +151,7 @@ void fit_file(const FitArgs& args, const std::string& path, const estimation::Re
   };
   estimation::stream_free_flights(reader, segmentation, {}, fit_block);
   if (args.json) {
-    std::cout << (s == 0 ? "]\n" : "\n" + indent + "  ]\n") << indent << "}";
+    os << (s == 0 ? "]\n" : "\n" + indent + "  ]\n") << indent << "}";
   } else {
     std::string extra;
     if (not_converged > 0) extra += ", " + std::to_string(not_converged) + " fit(s) not converged";
@@ -160,7 +160,7 @@ void fit_file(const FitArgs& args, const std::string& path, const estimation::Re
   }
 }
 
-int run_fit(const FitArgs& args) {
+int run_fit(const FitArgs& args, std::ostream& os) {
   validate_track_input(args);
   const estimation::ReadOptions read_options = make_read_options(args);
   estimation::SegmentationOptions segmentation;
@@ -181,15 +181,15 @@ int run_fit(const FitArgs& args) {
   // Pass 2: one file prints one object; several print {"files": [object, ...]}.
   std::vector<estimation::PriorSample> prior_samples;
   const bool several = args.tracks.size() > 1;
-  if (args.json && several) std::cout << "{\n  \"files\": [\n";
+  if (args.json && several) os << "{\n  \"files\": [\n";
   for (std::size_t f = 0; f < args.tracks.size(); ++f) {
     if (!args.json && f > 0) std::printf("\n");
     fit_file(args, args.tracks[f], stats[f], read_options, segmentation, fit_options,
-             several ? "    " : "", prior_samples);
-    if (args.json) std::cout << (several && f + 1 < args.tracks.size() ? ",\n" : "\n");
+             several ? "    " : "", prior_samples, os);
+    if (args.json) os << (several && f + 1 < args.tracks.size() ? ",\n" : "\n");
   }
-  if (args.json && several) std::cout << "  ]\n}\n";
-  std::cout.flush();
+  if (args.json && several) os << "  ]\n}\n";
+  os.flush();
 
   if (!args.prior_out.empty()) {
     if (prior_samples.size() < 2) {
@@ -230,7 +230,7 @@ Command add_fit_command(CLI::App& root) {
       ->type_name("PRIOR.json");
   add_track_input_options(app, *args);
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_fit(*args); }};
+  return {app, [args](std::ostream& os) { return run_fit(*args, os); }};
 }
 
 }  // namespace intercept::cli

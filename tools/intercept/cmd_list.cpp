@@ -38,7 +38,7 @@ Command add_list_command(CLI::App& root) {
   app->add_option("kind", args->kind, "Only this kind, one name per line");
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {
-      app, [args]() {
+      app, [args](std::ostream& os) {
         const auto entries = catalogue();
         if (args->json) {
           nlohmann::json out;
@@ -46,7 +46,7 @@ Command add_list_command(CLI::App& root) {
             if (args->kind.empty() || args->kind == kind) out[kind] = names;
           }
           if (out.is_null()) throw Error("list: unknown kind '" + args->kind + "'");
-          std::cout << out.dump(2) << "\n";
+          os << out.dump(2) << "\n";
           return 0;
         }
         // Without a kind: the estimators, planners and scenarios (ARCHITECTURE.md),
@@ -58,7 +58,7 @@ Command add_list_command(CLI::App& root) {
                                  : args->kind == kind;
           if (!listed) continue;
           found = true;
-          for (const auto& name : names) std::cout << name << "\n";
+          for (const auto& name : names) os << name << "\n";
         }
         if (!found && !args->kind.empty()) {
           throw Error("list: unknown kind '" + args->kind +

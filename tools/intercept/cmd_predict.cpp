@@ -10,27 +10,6 @@
 namespace intercept::cli {
 namespace {
 
-struct PredictArgs {
-  std::string position = "0,0,2";
-  std::string velocity = "4,0,3";
-  std::string spin = "0,0,0";
-  std::string integrator = "rk4";
-  double dt = 1e-3;
-  std::string drag = "morrison";
-  std::string until = "ground";
-  double mass = prediction::BallParameters{}.mass_kg;
-  double diameter = prediction::BallParameters{}.diameter_m;
-  double air_density = prediction::AirParameters{}.density_kg_m3;
-  double viscosity = prediction::AirParameters{}.kinematic_viscosity_m2_s;
-  double gravity = prediction::AirParameters{}.gravity_m_s2;
-  double magnus = 1.0;
-  double tolerance = 1e-9;
-  double max_horizon = 10.0;
-  bool max_horizon_given = false;
-  bool path = false;
-  bool json = false;
-};
-
 prediction::StopRule parse_until(const std::string& text) {
   if (text == "ground") return prediction::StopRule::ground(0.0);
   if (text.rfind("plane:", 0) == 0) {
@@ -44,6 +23,8 @@ prediction::StopRule parse_until(const std::string& text) {
   }
   throw Error("--until: expected ground, plane:NX,NY,NZ,D or horizon:S, got '" + text + "'");
 }
+
+}  // namespace
 
 // Each flag's value checked and named before the library sees it.
 prediction::Predictor make_predictor(const PredictArgs& a) {
@@ -101,8 +82,6 @@ prediction::Predictor make_predictor(const PredictArgs& a) {
   }
 }
 
-}  // namespace
-
 Command add_predict_command(CLI::App& root) {
   auto args = std::make_shared<PredictArgs>();
   CLI::App* app = root.add_subcommand(
@@ -141,7 +120,7 @@ Command add_predict_command(CLI::App& root) {
   app->add_flag("--json", args->json, "One JSON document on stdout");
 
   return {
-      app, [args]() {
+      app, [args](std::ostream& os) {
         const Eigen::Vector3d p = parse_vector3(args->position, "--position");
         const Eigen::Vector3d v = parse_vector3(args->velocity, "--velocity");
         const Eigen::Vector3d w = parse_vector3(args->spin, "--spin");
@@ -170,15 +149,15 @@ Command add_predict_command(CLI::App& root) {
             }
             out["path"] = points;
           }
-          std::cout << out.dump(args->path ? -1 : 2) << "\n";
+          os << out.dump(args->path ? -1 : 2) << "\n";
           return 0;
         }
-        std::cout << std::setprecision(6) << std::fixed;
+        os << std::setprecision(6) << std::fixed;
         if (args->path) {
-          std::cout << "t,x,y,z\n";
+          os << "t,x,y,z\n";
           for (const auto& q : path.points) {
-            std::cout << q.t_s << "," << q.p_world.x() << "," << q.p_world.y() << ","
-                      << q.p_world.z() << "\n";
+            os << q.t_s << "," << q.p_world.x() << "," << q.p_world.y() << "," << q.p_world.z()
+               << "\n";
           }
         }
         const char* what =
@@ -187,10 +166,10 @@ Command add_predict_command(CLI::App& root) {
                        ? "landing"
                        : "plane crossing")
                 : "end of horizon";
-        std::cout << what << ": t = " << end.t_s << " s, p = (" << end.p_world.x() << ", "
-                  << end.p_world.y() << ", " << end.p_world.z() << ") m, v = (" << end.v_world.x()
-                  << ", " << end.v_world.y() << ", " << end.v_world.z() << ") m/s, " << path.steps
-                  << " steps (" << prediction::to_string(predictor.options().integrator) << ")\n";
+        os << what << ": t = " << end.t_s << " s, p = (" << end.p_world.x() << ", "
+           << end.p_world.y() << ", " << end.p_world.z() << ") m, v = (" << end.v_world.x() << ", "
+           << end.v_world.y() << ", " << end.v_world.z() << ") m/s, " << path.steps << " steps ("
+           << prediction::to_string(predictor.options().integrator) << ")\n";
         return 0;
       }};
 }

@@ -31,7 +31,7 @@ struct ScenarioArgs {
   bool json = false;
 };
 
-int run_scenario(const ScenarioArgs& args) {
+int run_scenario(const ScenarioArgs& args, std::ostream& os) {
   sim::CampaignSpec check;  // validates the three names with the usual "known ..." messages
   check.scenarios = {args.name};
   check.flights = args.flights;
@@ -87,7 +87,7 @@ int run_scenario(const ScenarioArgs& args) {
                         {"detections", s.detections}};
   if (!s.fault.empty()) out["fault"] = s.fault;
   if (args.json) {
-    std::cout << out.dump(2) << "\n";
+    os << out.dump(2) << "\n";
   } else {
     std::printf(
         "scenario %s (%s): %s, %s with %s, seed %llu, %s camera, %s world\n"
@@ -137,7 +137,7 @@ Command add_scenario_command(CLI::App& root) {
       ->type_name("PRIOR.json");
   app->add_option("--out", args->out_dir, "Write DIR/log.csv, one row per camera frame");
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_scenario(*args); }};
+  return {app, [args](std::ostream& os) { return run_scenario(*args, os); }};
 }
 
 }  // namespace intercept::cli

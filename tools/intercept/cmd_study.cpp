@@ -316,7 +316,7 @@ struct EstimatorSummary {
   std::vector<std::vector<double>> horizon_error_m;  ///< per horizon
 };
 
-int run_study(const StudyArgs& args) {
+int run_study(const StudyArgs& args, std::ostream& os) {
   if (args.trials < 1 || args.trials > kMaxTrials) {
     throw Error("--trials: must be in [1, " + std::to_string(kMaxTrials) + "], got " +
                 std::to_string(args.trials));
@@ -522,7 +522,7 @@ int run_study(const StudyArgs& args) {
       std::printf("\n");
     }
   }
-  if (args.json) std::cout << out.dump(2) << "\n";
+  if (args.json) os << out.dump(2) << "\n";
   return 0;
 }
 
@@ -568,7 +568,7 @@ Command add_study_command(CLI::App& root) {
       ->type_name("PRIOR.json");
   app->add_option("--out", args->out_dir, "Write DIR/updates.csv, predictions.csv, trials.csv");
   app->add_flag("--json", args->json, "One JSON document on stdout");
-  return {app, [args]() { return run_study(*args); }};
+  return {app, [args](std::ostream& os) { return run_study(*args, os); }};
 }
 
 }  // namespace intercept::cli

@@ -1,0 +1,50 @@
+"""update_many releases the GIL: two threads stream 100,000 measurements each through
+their own estimator in at most 1.6x the time one thread takes (issue 17 demands this
+timed test; 2 cores; ctest runs it alone: RUN_SERIAL)."""
+
+import threading
+import time
+
+import numpy as np
+
+import intercept
+from conftest import throw_stream
+
+N = 100_000
+
+
+def _stream():
+    # 500 samples of a throw repeated with 1 s gaps (each repeat restarts the track).
+    t, p = throw_stream(500)
+    reps = N // len(t)
+    times = np.concatenate([t + 4.0 * k for k in range(reps)])
+    return times, np.tile(p, (reps, 1))
+
+
+def _run(est, t, p, out, i):
+    out[i] = est.update_many(t, p)
+
+
+def test_two_threads_take_at_most_1_6x_one_thread():
+    t, p = _stream()
+    assert len(t) == N
+
+    def timed(threads):
+        estimators = [intercept.make_estimator("ekf-drag-magnus") for _ in range(threads)]
+        out = [None] * threads
+        workers = [threading.Thread(target=_run, args=(e, t, p, out, i))
+                   for i, e in enumerate(estimators)]
+        start = time.perf_counter()
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+        elapsed = time.perf_counter() - start
+        assert all(len(o) == N for o in out)
+        return elapsed
+
+    timed(1)  # warm up
+    one = min(timed(1) for _ in range(2))
+    two = min(timed(2) for _ in range(2))
+    print(f"one thread {one:.3f} s, two threads {two:.3f} s, ratio {two / one:.2f}")
+    assert two <= 1.6 * one
