@@ -7,12 +7,16 @@ library built in build/):
   INTERCEPT_SHARED_DIR  the shared/ folder with data (default: ../../shared)
   INTERCEPT_FIGURE_DIR  where figures are saved      (default: ../build/notebooks/figures)
   INTERCEPT_WORK_DIR    scratch for command outputs  (default: ../build/notebooks/work)
+  INTERCEPT_PYTHON_DIR  the built Python package     (default: ../build/python; not used when
+                        `import intercept` already works, e.g. installed or on PYTHONPATH)
 Relative defaults are relative to this folder (notebooks/).
 """
 
+import importlib.util
 import json
 import os
 import subprocess
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -31,6 +35,11 @@ SHARED = _path("INTERCEPT_SHARED_DIR", "../../shared")
 FIGURES = _path("INTERCEPT_FIGURE_DIR", "../build/notebooks/figures")
 WORK = _path("INTERCEPT_WORK_DIR", "../build/notebooks/work")
 TRACKS = SHARED / "data" / "tracks" / "pam-o80"
+PYTHON_DIR = _path("INTERCEPT_PYTHON_DIR", "../build/python")
+
+# `import intercept` in the notebooks: the build tree's package unless one is importable already.
+if importlib.util.find_spec("intercept") is None:
+    sys.path.insert(0, str(PYTHON_DIR))
 
 # The estimators in the order the project's tables show them, with fixed colours.
 ESTIMATOR_COLORS = {

@@ -76,16 +76,22 @@ def _vector3(value, what):
 
 
 def predict(p, v, spin=None, *, integrator="rk4", dt=0.001, drag="morrison", until="ground",
-            covariance=None):
+            covariance=None, drag_k=None, t=0.0):
     """Predicts the flight from position p and velocity v (spin w [rad/s]) with the
     predictor of `intercept predict` (the paper's ball and air; integrator
     paper-euler, rk4 or rk45; drag morrison, cd=V or k=V; until ground,
     plane:NX,NY,NZ,D or horizon:S).
 
     Returns {"t" (M,), "p" (M, 3), "v" (M, 3), "final": {"t", "p", "v"}, "steps",
-    "stop"}; with a covariance (6x6 over p, v, or 9x9 with spin) also
-    "covariance" (M, 6, 6), the propagated (p, v) block per point, and the full
-    final one in "final". The same numbers as `intercept predict --path`.
+    "stop"}; with a covariance also "covariance" (M, 6, 6), the propagated (p, v)
+    block per point, and the full final one in "final". The same numbers as
+    `intercept predict --path`. drag_k [1/m] replaces the drag model (an estimate's
+    k); t is the start time [s]. The covariance's layout is the predictor's: [p, v,
+    k (with drag_k), spin (9 or 10 wide)], so an estimate predicts as
+
+        e = est.estimate()
+        intercept.predict(e["p"], e["v"], e.get("spin"), drag_k=e.get("drag_k"),
+                          t=e["t"], covariance=e["covariance"])
     """
     p = _vector3(p, "predict: p")
     v = _vector3(v, "predict: v")
@@ -95,8 +101,8 @@ def predict(p, v, spin=None, *, integrator="rk4", dt=0.001, drag="morrison", unt
         if covariance.ndim != 2:
             raise ValueError(f"predict: covariance must be a square matrix, got shape "
                              f"{covariance.shape}")
-    return _core.predict(p, v, spin, str(integrator), float(dt), str(drag), str(until),
-                         covariance)
+    return _core.predict(p, v, spin, None if drag_k is None else float(drag_k), float(t),
+                         str(integrator), float(dt), str(drag), str(until), covariance)
 
 
 def read_track(path, up="z", *, time_scale=1.0, skip_bad_rows=False):

@@ -298,14 +298,14 @@ class PyEstimator {
 // ---------------------------------------------------------------------------
 // Prediction
 
-/// predict(p, v, spin, integrator, dt, drag, until, covariance): the predictor of
+/// predict(p, v, spin, drag_k, t, integrator, dt, drag, until, covariance): the predictor of
 /// `intercept predict` (cli::make_predictor, the same checks and defaults) run on
 /// the state; the whole path with velocities and, given a covariance, the 6x6
 /// (p, v) block per point.
 py::dict predict(const Eigen::Vector3d& p, const Eigen::Vector3d& v,
-                 const std::optional<Eigen::Vector3d>& spin, const std::string& integrator,
-                 double dt, const std::string& drag, const std::string& until,
-                 const std::optional<Eigen::MatrixXd>& covariance) {
+                 const std::optional<Eigen::Vector3d>& spin, std::optional<double> drag_k,
+                 double t0, const std::string& integrator, double dt, const std::string& drag,
+                 const std::string& until, const std::optional<Eigen::MatrixXd>& covariance) {
   cli::PredictArgs args;
   args.integrator = integrator;
   args.dt = dt;
@@ -313,18 +313,20 @@ py::dict predict(const Eigen::Vector3d& p, const Eigen::Vector3d& v,
   args.until = until;
   const prediction::Predictor predictor = cli::make_predictor(args);
   prediction::BallState state;
+  state.t_s = t0;
   state.p_world = p;
   state.v_world = v;
   if (spin) state.spin_world = *spin;
+  state.drag_k = drag_k;
   if (covariance) {
+    // The predictor's layout: [p, v, k if drag_k is given, w if 9 or 10 wide].
     const Eigen::Index n = covariance->rows();
-    if (covariance->cols() != n || (n != 6 && n != 7 && n != 9 && n != 10)) {
-      throw Error("predict: covariance must be 6x6 (p, v), 7x7 (+ k), 9x9 (+ spin) or 10x10");
-    }
-    if (n == 7 || n == 10) {
-      throw Error(
-          "predict: a 7- or 10-wide covariance needs a drag parameter k in the state; "
-          "give the 6x6 or 9x9 block");
+    const bool k = drag_k.has_value();
+    if (covariance->cols() != n || !(n == (k ? 7 : 6) || n == (k ? 10 : 9))) {
+      throw Error(std::string("predict: covariance must be ") +
+                  (k ? "7x7 (p, v, k) or 10x10 (p, v, k, spin) with drag_k"
+                     : "6x6 (p, v) or 9x9 (p, v, spin) without drag_k") +
+                  ", got " + std::to_string(n) + "x" + std::to_string(covariance->cols()));
     }
     state.covariance = *covariance;
   }
@@ -528,7 +530,8 @@ PYBIND11_MODULE(_core, m) {
       .def("__repr__",
            [](const PyEstimator& e) { return "<intercept estimator " + e.name() + ">"; });
 
-  m.def("predict", &predict, py::arg("p"), py::arg("v"), py::arg("spin"), py::arg("integrator"),
+  m.def("predict", &predict, py::arg("p"), py::arg("v"), py::arg("spin"), py::arg("drag_k"),
+        py::arg("t"), py::arg("integrator"),
         py::arg("dt"), py::arg("drag"), py::arg("until"), py::arg("covariance"));
   m.def("read_track", &read_track, py::arg("path"), py::arg("up"), py::arg("time_scale"),
         py::arg("skip_bad_rows"));

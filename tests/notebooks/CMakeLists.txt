@@ -1,7 +1,8 @@
 # The notebooks (notebooks/*.ipynb) run top to bottom as tests: nbconvert --execute with Debian's
 # Python and the packages scripts/deps.sh installs. Each notebook's last cell asserts its headline
 # numbers, so a regression fails the suite. Executed notebooks and their figures land in
-# build/notebooks/ (figures/ holds the PNGs the README shows, copied to docs/).
+# build/notebooks/ (figures/ holds the PNGs the README shows, copied to docs/). The notebooks
+# `import intercept` (python/): they need the Python package (INTERCEPT_WITH_PYTHON).
 set(INTERCEPT_NOTEBOOK_PYTHON "/usr/bin/python3" CACHE FILEPATH
     "Python that executes the notebooks (needs nbconvert, ipykernel, matplotlib, numpy, pandas)")
 execute_process(
@@ -33,12 +34,13 @@ function(intercept_add_notebook_test name)
     LABELS notebook
     TIMEOUT 900
     SKIP_RETURN_CODE 77
-    ENVIRONMENT "INTERCEPT_BIN=$<TARGET_FILE:intercept>;INTERCEPT_SHARED_DIR=${INTERCEPT_SHARED_DIR};INTERCEPT_FIGURE_DIR=${notebook_out}/figures;INTERCEPT_WORK_DIR=${notebook_out}/work/${name};PYTHONDONTWRITEBYTECODE=1;PYDEVD_DISABLE_FILE_VALIDATION=1")
+    ENVIRONMENT "INTERCEPT_BIN=$<TARGET_FILE:intercept>;PYTHONPATH=${PROJECT_BINARY_DIR}/python;INTERCEPT_SHARED_DIR=${INTERCEPT_SHARED_DIR};INTERCEPT_FIGURE_DIR=${notebook_out}/figures;INTERCEPT_WORK_DIR=${notebook_out}/work/${name};PYTHONDONTWRITEBYTECODE=1;PYDEVD_DISABLE_FILE_VALIDATION=1")
 endfunction()
 
 intercept_add_notebook_test(01_estimator_comparison)
 intercept_add_notebook_test(02_paper_scenarios)
 intercept_add_notebook_test(03_recorded_tracks REQUIRES ${tracks_dir})
+intercept_add_notebook_test(04_python_api)
 
 # Committed notebooks carry no outputs or execution counts (scripts/strip_notebooks.py strips them).
 add_test(NAME notebook.stripped

@@ -187,3 +187,18 @@ def test_detect_gives_the_cli_record(tmp_path):
     assert out == doc
     organised = intercept.detect(points[:1000].reshape(20, 50, 6))
     assert set(organised) == set(out)
+
+
+def test_an_estimate_predicts_with_its_covariance():
+    est = intercept.make_estimator("ekf-drag-magnus")
+    t, p = throw_stream(60)
+    est.update_many(t, p)
+    e = est.estimate()
+    out = intercept.predict(e["p"], e["v"], e["spin"], drag_k=e["drag_k"], t=e["t"],
+                            covariance=e["covariance"], until="horizon:0.2")
+    assert out["t"][0] == e["t"] and abs(out["final"]["t"] - (e["t"] + 0.2)) < 1e-9
+    assert out["covariance"].shape[1:] == (6, 6)
+    assert out["final"]["covariance"].shape == (10, 10)
+    assert np.array_equal(out["covariance"][0], e["covariance"][:6, :6])
+    with pytest.raises(ValueError, match="10x10"):
+        intercept.predict(e["p"], e["v"], e["spin"], covariance=e["covariance"])
