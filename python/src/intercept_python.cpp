@@ -59,6 +59,11 @@ DoubleArray as_array(const py::handle& value, const std::vector<py::ssize_t>& sh
     a = py::cast<DoubleArray>(value);
   } catch (const py::cast_error&) {
     throw Error(what + ": expected an array of numbers");
+  } catch (py::error_already_set& e) {  // NumPy's own conversion error
+    const std::string message = e.what();
+    e.restore();
+    PyErr_Clear();
+    throw Error(what + ": expected an array of numbers (" + message + ")");
   }
   if (!a) throw Error(what + ": expected an array of numbers");
   bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
@@ -66,16 +71,22 @@ DoubleArray as_array(const py::handle& value, const std::vector<py::ssize_t>& sh
     ok = shape[k] < 0 || a.shape(static_cast<py::ssize_t>(k)) == shape[k];
   }
   if (!ok) {
-    std::string want = "(";
-    std::string got = "(";
-    for (std::size_t k = 0; k < shape.size(); ++k) {
-      want += (k ? ", " : "") + (shape[k] < 0 ? std::string("N") : std::to_string(shape[k]));
-    }
-    for (py::ssize_t k = 0; k < a.ndim(); ++k) {
-      got += (k ? ", " : "") + std::to_string(a.shape(k));
-    }
-    throw Error(what + ": expected shape " + want + (shape.size() == 1 ? ",)" : ")") + ", got " +
-                got + (a.ndim() == 1 ? ",)" : ")"));
+    const auto text = [](const std::vector<py::ssize_t>& dims) {
+      std::ostringstream out;
+      out << "(";
+      for (std::size_t k = 0; k < dims.size(); ++k) {
+        if (k > 0) out << ", ";
+        if (dims[k] < 0) {
+          out << "N";
+        } else {
+          out << dims[k];
+        }
+      }
+      out << (dims.size() == 1 ? ",)" : ")");
+      return out.str();
+    };
+    throw Error(what + ": expected shape " + text(shape) + ", got " +
+                text(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim())));
   }
   return a;
 }
@@ -213,17 +224,17 @@ estimation::EstimatorConfig make_config(const py::kwargs& config) {
 }
 
 /// The Python names of the statuses (to_string), made once so update_many's
-/// list holds references instead of N new strings.
+/// list holds references instead of N new strings. Never destroyed: the
+/// interpreter may be gone by the time static destructors run.
 const std::array<py::object, 7>& status_names() {
-  static const std::array<py::object, 7> names = [] {
-    std::array<py::object, 7> n;
-    for (int s = 0; s < 7; ++s) {
-      n[static_cast<std::size_t>(s)] =
-          py::str(estimation::to_string(static_cast<estimation::UpdateStatus>(s)));
+  static const auto* names = [] {
+    auto* n = new std::array<py::object, 7>();
+    for (std::size_t s = 0; s < n->size(); ++s) {
+      (*n)[s] = py::str(estimation::to_string(static_cast<estimation::UpdateStatus>(s)));
     }
     return n;
   }();
-  return names;
+  return *names;
 }
 
 class PyEstimator {
@@ -285,7 +296,7 @@ class PyEstimator {
     if (e->drag_k) d["drag_k"] = *e->drag_k;
     if (e->spin_world) d["spin"] = Eigen::Vector3d(*e->spin_world);
     d["track_start"] = e->track_start_s;
-    return std::move(d);
+    return d;
   }
 
   void reset() { estimator_->reset(); }
@@ -404,7 +415,7 @@ py::dict track_to_dict(const estimation::Track& track) {
   py::dict d;
   d["t"] = t;
   d["p"] = p;
-  d["sigma"] = has_sigma && n > 0 ? py::cast(sigma) : py::none();
+  d["sigma"] = has_sigma && n > 0 ? py::cast(sigma) : py::object(py::none());
   d["source"] = track.source;
   return d;
 }
@@ -531,8 +542,8 @@ PYBIND11_MODULE(_core, m) {
            [](const PyEstimator& e) { return "<intercept estimator " + e.name() + ">"; });
 
   m.def("predict", &predict, py::arg("p"), py::arg("v"), py::arg("spin"), py::arg("drag_k"),
-        py::arg("t"), py::arg("integrator"),
-        py::arg("dt"), py::arg("drag"), py::arg("until"), py::arg("covariance"));
+        py::arg("t"), py::arg("integrator"), py::arg("dt"), py::arg("drag"), py::arg("until"),
+        py::arg("covariance"));
   m.def("read_track", &read_track, py::arg("path"), py::arg("up"), py::arg("time_scale"),
         py::arg("skip_bad_rows"));
   m.def("segment", &segment, py::arg("t"), py::arg("p"), py::arg("max_gap"));

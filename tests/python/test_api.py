@@ -22,7 +22,7 @@ def test_an_estimator_streams_measurements_and_gives_its_estimate():
     assert est.name == "ekf-drag-magnus"
     assert est.estimate() is None
     t, p = throw_stream(100)
-    statuses = est.update_many(t, p)
+    statuses = est.update_many(t, p, np.tile(np.eye(3) * 0.002**2, (100, 1, 1)))
     assert len(statuses) == 100 and statuses[0] == "initializing"
     assert statuses.count("accepted") > 90
     e = est.estimate()

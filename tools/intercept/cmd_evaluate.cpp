@@ -67,7 +67,7 @@ void print_online_results(const EvaluateArgs& args,
                           const estimation::OnlineEvaluationOptions& options,
                           const std::vector<estimation::OnlineEvaluationResult>& totals,
                           const std::vector<std::vector<double>>& common, std::size_t sample_count,
-                          std::size_t segment_count);
+                          std::size_t segment_count, std::ostream& os);
 
 // --online: every whole track streamed through every estimator
 // (online_evaluation.hpp); the segmentation is only the scorer's truth. The
@@ -130,7 +130,7 @@ int run_evaluate_online(const EvaluateArgs& args, std::ostream& os) {
     totals.push_back(estimation::combine_online_results(parts[e]));
     totals.back().estimator = names[e];
   }
-  print_online_results(args, options, totals, common, sample_count, segment_count);
+  print_online_results(args, options, totals, common, sample_count, segment_count, os);
   return 0;
 }
 
@@ -138,7 +138,7 @@ void print_online_results(const EvaluateArgs& args,
                           const estimation::OnlineEvaluationOptions& options,
                           const std::vector<estimation::OnlineEvaluationResult>& totals,
                           const std::vector<std::vector<double>>& common, std::size_t sample_count,
-                          std::size_t segment_count) {
+                          std::size_t segment_count, std::ostream& os) {
   nlohmann::json out;
   out["observe_s"] = options.observe_s;
   out["horizon_s"] = options.horizon_s;
