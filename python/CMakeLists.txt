@@ -30,7 +30,9 @@ message(STATUS "intercept: Python package with ${Python_EXECUTABLE} ${Python_VER
                "pybind11 ${pybind11_VERSION}")
 
 set(intercept_python_stage "${PROJECT_BINARY_DIR}/python/intercept")
-pybind11_add_module(intercept_python MODULE src/intercept_python.cpp)
+# NO_EXTRAS: no LTO (the library code it calls is in the non-LTO static libraries, so LTO
+# would only slow the link) and no stripping.
+pybind11_add_module(intercept_python MODULE NO_EXTRAS src/intercept_python.cpp)
 target_link_libraries(intercept_python PRIVATE intercept_cli)
 set_target_properties(intercept_python PROPERTIES
   OUTPUT_NAME _core

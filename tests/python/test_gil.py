@@ -11,29 +11,29 @@ import intercept
 from conftest import throw_stream
 
 N = 100_000
+SIGMA = 0.002
 
 
 def _stream():
-    # 500 samples of a throw repeated with 1 s gaps (each repeat restarts the track).
-    t, p = throw_stream(500)
+    # A 500-sample throw repeated, 1.5 s apart (each repeat restarts the track).
+    t, p = throw_stream(500, sigma=SIGMA)
     reps = N // len(t)
     times = np.concatenate([t + 4.0 * k for k in range(reps)])
-    return times, np.tile(p, (reps, 1))
-
-
-def _run(est, t, p, out, i):
-    out[i] = est.update_many(t, p)
+    return times, np.tile(p, (reps, 1)), np.tile(np.eye(3) * SIGMA**2, (N, 1, 1))
 
 
 def test_two_threads_take_at_most_1_6x_one_thread():
-    t, p = _stream()
+    t, p, R = _stream()
     assert len(t) == N
 
     def timed(threads):
         estimators = [intercept.make_estimator("ekf-drag-magnus") for _ in range(threads)]
         out = [None] * threads
-        workers = [threading.Thread(target=_run, args=(e, t, p, out, i))
-                   for i, e in enumerate(estimators)]
+
+        def run(i):
+            out[i] = estimators[i].update_many(t, p, R)
+
+        workers = [threading.Thread(target=run, args=(i,)) for i in range(threads)]
         start = time.perf_counter()
         for w in workers:
             w.start()
@@ -41,10 +41,11 @@ def test_two_threads_take_at_most_1_6x_one_thread():
             w.join()
         elapsed = time.perf_counter() - start
         assert all(len(o) == N for o in out)
+        assert out[0].count("accepted") > 0.9 * N
         return elapsed
 
     timed(1)  # warm up
-    one = min(timed(1) for _ in range(2))
-    two = min(timed(2) for _ in range(2))
+    one = min(timed(1) for _ in range(3))
+    two = min(timed(2) for _ in range(3))
     print(f"one thread {one:.3f} s, two threads {two:.3f} s, ratio {two / one:.2f}")
     assert two <= 1.6 * one
