@@ -49,3 +49,31 @@ def test_two_threads_take_at_most_1_6x_one_thread():
     two = min(timed(2) for _ in range(3))
     print(f"one thread {one:.3f} s, two threads {two:.3f} s, ratio {two / one:.2f}")
     assert two <= 1.6 * one
+
+
+def test_python_code_runs_while_update_many_works():
+    # Independent of the cores free: while one thread is inside update_many, the main
+    # thread keeps executing Python bytecode, all along (with the GIL held it could run
+    # only before the call or after it).
+    t, p, R = _stream()
+    est = intercept.make_estimator("ekf-drag-magnus")
+    span = {}
+
+    def run():
+        span["start"] = time.perf_counter()
+        est.update_many(t, p, R)
+        span["end"] = time.perf_counter()
+
+    worker = threading.Thread(target=run)
+    stamps = []
+    worker.start()
+    while worker.is_alive():
+        stamps.append(time.perf_counter())
+        for _ in range(200):
+            pass
+    worker.join()
+    start, end = span["start"], span["end"]
+    bins = 20
+    hit = {int(bins * (s - start) / (end - start)) for s in stamps if start <= s < end}
+    print(f"update_many {end - start:.2f} s; the main thread ran in {len(hit)} of {bins} slices")
+    assert len(hit) >= bins // 2, sorted(hit)
