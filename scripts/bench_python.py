@@ -6,8 +6,9 @@ per-call overhead, with update in a Python loop) the way BM_Update/<estimator>
 (tools/bench/bench_filters.cpp) feeds its estimator: a 401-sample throw at 200 Hz
 (p0 (0, 0, 1.5) m, v0 (4, 1, 3) m/s, Morrison drag, 2 mm noise), the first 20
 samples fed untimed after each reset, the other 381 timed. Prints the C++ time per
-update (median of the benchmark's repetitions), the Python ones and their ratios.
-Timing only: nothing is asserted.
+update and the Python ones, each the best of the repetitions, as CPU time of the
+measuring thread (steadier than wall clock on a shared machine) and wall clock, and
+their ratios. Timing only: nothing is asserted.
 
     PYTHONPATH=build/python /usr/bin/python3 scripts/bench_python.py [--build build]
 """
@@ -46,41 +47,46 @@ def main():
 
     def run(batch):
         timed = 0
-        elapsed = 0.0
+        cpu = wall = 0.0
         while timed < args.measurements:
             est.reset()
             est.update_many(t[:warm], p[:warm], R[:warm])
             n = min(samples - warm, args.measurements - timed)
             tt, pp, rr = t[warm:warm + n], p[warm:warm + n], R[warm:warm + n]
-            start = time.perf_counter()
+            start_cpu, start_wall = time.thread_time(), time.perf_counter()
             if batch:
                 est.update_many(tt, pp, rr)
             else:
                 for i in range(n):
                     est.update(tt[i], pp[i], rr[i])
-            elapsed += time.perf_counter() - start
+            cpu += time.thread_time() - start_cpu
+            wall += time.perf_counter() - start_wall
             timed += n
-        return elapsed / timed * 1e9
+        return cpu / timed * 1e9, wall / timed * 1e9
 
     run(True)  # warm caches
-    many_ns = min(run(True) for _ in range(args.repetitions))
-    one_ns = min(run(False) for _ in range(args.repetitions))
+    many = [run(True) for _ in range(args.repetitions)]
+    one = [run(False) for _ in range(args.repetitions)]
+    many_cpu, many_wall = min(m[0] for m in many), min(m[1] for m in many)
+    one_cpu, one_wall = min(m[0] for m in one), min(m[1] for m in one)
 
     bench = os.path.join(args.build, "bin", "intercept_bench")
     out = subprocess.run([bench, f"--benchmark_filter=^BM_Update/{args.estimator}$",
-                          "--benchmark_format=json", f"--benchmark_repetitions={args.repetitions}",
-                          "--benchmark_report_aggregates_only=true"],
+                          "--benchmark_format=json", f"--benchmark_repetitions={args.repetitions}"],
                          check=True, capture_output=True, text=True).stdout
-    runs = json.loads(out)["benchmarks"]
-    median = next(b for b in runs if b.get("aggregate_name") == "median")
-    unit = {"ns": 1.0, "us": 1e3, "ms": 1e6}[median["time_unit"]]
-    cpp_ns = median["real_time"] * unit
+    runs = [b for b in json.loads(out)["benchmarks"] if b.get("run_type") == "iteration"]
+    unit = {"ns": 1.0, "us": 1e3, "ms": 1e6}[runs[0]["time_unit"]]
+    cpp_cpu = min(b["cpu_time"] for b in runs) * unit
+    cpp_wall = min(b["real_time"] for b in runs) * unit
 
-    print(f"{args.estimator}: {args.measurements} measurements, best of {args.repetitions}")
-    print(f"  C++ BM_Update (median)         {cpp_ns:9.1f} ns/update")
-    print(f"  Python update_many             {many_ns:9.1f} ns/update   ratio {many_ns / cpp_ns:.2f}")
-    print(f"  Python update (one per call)   {one_ns:9.1f} ns/update   ratio {one_ns / cpp_ns:.2f}"
-          f"   overhead {one_ns - cpp_ns:.0f} ns/call")
+    print(f"{args.estimator}: {args.measurements} measurements, best of {args.repetitions} "
+          f"[ns/update, CPU time | wall clock]")
+    print(f"  C++ BM_Update                {cpp_cpu:9.1f} | {cpp_wall:9.1f}")
+    print(f"  Python update_many           {many_cpu:9.1f} | {many_wall:9.1f}   ratio "
+          f"{many_cpu / cpp_cpu:.2f} | {many_wall / cpp_wall:.2f}")
+    print(f"  Python update, one per call  {one_cpu:9.1f} | {one_wall:9.1f}   ratio "
+          f"{one_cpu / cpp_cpu:.2f} | {one_wall / cpp_wall:.2f}   overhead per call "
+          f"{one_cpu - many_cpu:.0f} | {one_wall - many_wall:.0f} (against update_many)")
 
 
 if __name__ == "__main__":
