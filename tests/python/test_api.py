@@ -202,3 +202,19 @@ def test_an_estimate_predicts_with_its_covariance():
     assert np.array_equal(out["covariance"][0], e["covariance"][:6, :6])
     with pytest.raises(ValueError, match="10x10"):
         intercept.predict(e["p"], e["v"], e["spin"], covariance=e["covariance"])
+
+
+def test_a_learned_prior_gives_the_cli_numbers(two_throws, tmp_path):
+    prior = tmp_path / "prior.json"
+    intercept.fit([two_throws, two_throws], model="drag-magnus", prior_out=prior)
+    out = intercept.evaluate(two_throws, "ekf-drag-magnus", horizon=0.1, observe=0.2, prior=prior)
+    doc = cli_json("evaluate", two_throws, "--estimator", "ekf-drag-magnus", "--horizon", "0.1",
+                   "--observe", "0.2", "--prior", prior)
+    assert _without_timing(out) == _without_timing(doc)
+    est = intercept.make_estimator("ekf-drag-magnus", prior=str(prior))
+    t, p = throw_stream(50)
+    est.update_many(t, p)
+    assert est.estimate() is not None
+    table = intercept.compare("throw", "ekf-drag-magnus", trials=2, prior=prior)
+    assert table == cli_json("compare", "--scenarios", "throw", "--estimators", "ekf-drag-magnus",
+                             "--trials", "2", "--prior", prior)
