@@ -43,10 +43,9 @@ add_subdirectory(sim)
 add_subdirectory(integration)
 if(INTERCEPT_BUILD_TOOLS)
   add_subdirectory(cli)
-  if(INTERCEPT_HAS_PYTHON)  # the notebooks import the Python package
+  # The notebooks import the Python package: none with INTERCEPT_WITH_PYTHON=OFF.
+  if(NOT INTERCEPT_WITH_PYTHON STREQUAL "OFF")
     add_subdirectory(notebooks)  # executed with Debian's python3 (ctest -L notebook)
-  else()
-    message(STATUS "intercept: no notebook tests (they need the Python package)")
   endif()
 endif()
 if(INTERCEPT_HAS_PYTHON)

@@ -13,6 +13,11 @@ if(NOT notebook_python_ok EQUAL 0)
                   "the notebook tests will fail (run scripts/deps.sh)")
 endif()
 
+if(NOT INTERCEPT_HAS_PYTHON)
+  message(WARNING "the Python package is not built (pybind11-dev or python3-dev missing): the "
+                  "notebook tests will fail (run scripts/deps.sh)")
+endif()
+
 set(notebook_dir "${PROJECT_SOURCE_DIR}/notebooks")
 set(notebook_out "${PROJECT_BINARY_DIR}/notebooks")
 set(tracks_dir "${INTERCEPT_SHARED_DIR}/data/tracks/pam-o80")
