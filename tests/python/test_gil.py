@@ -45,8 +45,12 @@ def test_two_threads_take_at_most_1_6x_one_thread():
         return elapsed
 
     timed(1)  # warm up
-    one = min(timed(1) for _ in range(3))
-    two = min(timed(2) for _ in range(3))
+    # Interleaved, best of 4 each: a change of the machine's load hits both alike.
+    ones, twos = [], []
+    for _ in range(4):
+        ones.append(timed(1))
+        twos.append(timed(2))
+    one, two = min(ones), min(twos)
     print(f"one thread {one:.3f} s, two threads {two:.3f} s, ratio {two / one:.2f}")
     assert two <= 1.6 * one
 
