@@ -13,8 +13,9 @@ def test_the_installed_package_imports(tmp_path):
              if "__init__.py" in files and os.path.basename(root) == "intercept"]
     assert len(found) == 1, found
     site = os.path.dirname(found[0])
-    v = sys.version_info
-    assert site == str(tmp_path / "lib" / f"python{v.major}.{v.minor}" / "dist-packages")
+    # The Debian Python's package folder under the prefix (python/CMakeLists.txt).
+    assert site == str(tmp_path / os.environ["INTERCEPT_PYTHON_INSTALL_DIR"])
+    assert site.endswith("dist-packages")
     env = {k: val for k, val in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = site
     code = ("import intercept; assert intercept.__file__.startswith(%r); "
