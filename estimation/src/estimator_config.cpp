@@ -71,6 +71,8 @@ void KalmanOptions::validate() const {
 void WindowFitOptions::validate() const {
   require(non_negative(window_s), "window fit", "window_s", ">= 0", window_s);
   require(non_negative(drag_window_s), "window fit", "drag_window_s", ">= 0", drag_window_s);
+  require(drag_window_min_samples >= 3, "window fit", "drag_window_min_samples", ">= 3",
+          drag_window_min_samples);
   require(max_frames >= 0, "window fit", "max_frames", ">= 0", max_frames);
   require(min_measurements >= 3, "window fit", "min_measurements", ">= 3", min_measurements);
   require(std::isfinite(huber_scale_sigma), "window fit", "huber_scale_sigma", "finite",

@@ -10,8 +10,8 @@
 //      (kOutlier). A run of rejections that agree with each other restarts the
 //      flight from them: the shared recovery mechanism (flight_recovery.hpp)
 //      the registry wraps every estimator in;
-//   3. fit the window (window_s for ceres-drag-magnus, drag_window_s for
-//      ceres-drag; max_frames) warm-started from the previous
+//   3. fit the window (window_s for ceres-drag-magnus; drag_window_s, but at
+//      least drag_window_min_samples, for ceres-drag; max_frames) warm-started from the previous
 //      solution propagated to the new time (a polynomial guess the first time);
 //   4. a fit that does not converge, is not finite or has no covariance leaves
 //      everything as before (kNumericalFailure): the measurement is dropped;
@@ -207,8 +207,10 @@ class WindowFitEstimator final : public Estimator {
     const double t_new = buffer_.back().t_s;
     std::size_t first = begin_;
     const double window_s = fit_spin_ ? options_.window_s : options_.drag_window_s;
+    const std::size_t least =
+        fit_spin_ ? 1 : static_cast<std::size_t>(std::max(options_.drag_window_min_samples, 1));
     if (window_s > 0.0) {
-      while (first + 1 < buffer_.size() && buffer_[first].t_s < t_new - window_s - 1e-9) {
+      while (buffer_.size() - first > least && buffer_[first].t_s < t_new - window_s - 1e-9) {
         ++first;
       }
     }

@@ -44,6 +44,13 @@ Eigen::Vector3d side_axis(const Eigen::Vector3d& v0) {
   return Eigen::Vector3d(-v0.y(), v0.x(), 0.0).normalized();
 }
 
+// ceres-drag fitting the whole flight so far (drag_window_s = 0).
+EstimatorConfig whole_flight_config() {
+  EstimatorConfig config;
+  config.window_fit.drag_window_s = 0.0;
+  return config;
+}
+
 std::optional<Estimate> run(Estimator& estimator, std::span<const Measurement> measurements) {
   for (const Measurement& m : measurements) estimator.update(m);
   return estimator.estimate();
@@ -65,8 +72,10 @@ TEST(CeresDrag, RecoversDragParameterWithinFivePercentAfterPointThreeSeconds) {
   // brisk throw, seeds 1..5
   for (std::uint32_t seed = 1; seed <= 5; ++seed) {
     const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(seed, 0.3));
-    // WHEN ceres-drag (default window: the whole flight so far) has seen 0.3 s
-    const auto estimator = make_estimator("ceres-drag");
+    // WHEN ceres-drag over the whole flight so far (drag_window_s = 0; its
+    // default window, 0.065 s, is chosen for real spinning flights, not for k)
+    // has seen 0.3 s
+    const auto estimator = make_estimator("ceres-drag", whole_flight_config());
     const std::optional<Estimate> estimate = run(*estimator, track.measurements);
     ASSERT_TRUE(estimate.has_value());
     ASSERT_NEAR(estimate->t_s, 0.3, 1e-9);
@@ -91,8 +100,8 @@ TEST(CeresDrag, DefaultThrowRecoversDragParameterWithinFivePercentRms) {
     options.duration_s = 0.3;
     options.seed = seed;
     const testing::SyntheticTrack track = testing::make_synthetic_track(options);
-    // WHEN ceres-drag has seen 0.3 s
-    const auto estimator = make_estimator("ceres-drag");
+    // WHEN ceres-drag over the whole flight so far has seen 0.3 s
+    const auto estimator = make_estimator("ceres-drag", whole_flight_config());
     const std::optional<Estimate> estimate = run(*estimator, track.measurements);
     ASSERT_TRUE(estimate.has_value());
     const double error = *estimate->drag_k - 0.15;
@@ -140,8 +149,8 @@ TEST(CeresDrag, EstimateLayoutAndPredictorHandOff) {
   // GIVEN a track
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(3, 0.2));
   for (const std::string name : {"ceres-drag", "ceres-drag-magnus"}) {
-    // WHEN each estimator has seen it
-    const auto estimator = make_estimator(name);
+    // WHEN each estimator, fitting the whole flight so far, has seen it
+    const auto estimator = make_estimator(name, whole_flight_config());
     EXPECT_EQ(estimator->name(), name);
     const std::optional<Estimate> estimate = run(*estimator, track.measurements);
     ASSERT_TRUE(estimate.has_value());
@@ -165,8 +174,7 @@ TEST(CeresDrag, EstimateLayoutAndPredictorHandOff) {
 
 TEST(CeresDrag, SlidingWindowEqualsABatchFitOfTheLastFrames) {
   // GIVEN ceres-drag with a 30-frame window and a 0.3 s track (61 frames)
-  EstimatorConfig config;
-  config.window_fit.drag_window_s = 0.0;
+  EstimatorConfig config = whole_flight_config();
   config.window_fit.max_frames = 30;
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(4, 0.3));
   const auto estimator = make_estimator("ceres-drag", config);
@@ -190,20 +198,36 @@ TEST(CeresDrag, SlidingWindowEqualsABatchFitOfTheLastFrames) {
   EXPECT_NEAR(*estimate->drag_k, batch.drag_k, 0.05 * std::sqrt(batch.covariance(6, 6)));
   EXPECT_NEAR(estimate->covariance(6, 6), batch.covariance(6, 6), 0.01 * batch.covariance(6, 6));
   // AND a window that long sees far less of k than the whole flight does
-  EstimatorConfig whole_flight;
-  whole_flight.window_fit.drag_window_s = 0.0;
-  const auto whole = make_estimator("ceres-drag", whole_flight);
+  const auto whole = make_estimator("ceres-drag", whole_flight_config());
   const std::optional<Estimate> whole_estimate = run(*whole, track.measurements);
   ASSERT_TRUE(whole_estimate.has_value());
   EXPECT_GT(estimate->covariance(6, 6), 2.0 * whole_estimate->covariance(6, 6));
+}
+
+TEST(CeresDrag, ItsShortDefaultWindowHoldsAtLeastTenSamplesAtLowRates) {
+  // GIVEN a 30 Hz track, where the default drag_window_s (0.065 s) spans 2 samples,
+  // and the same estimator told to keep exactly the newest 10 frames
+  SyntheticTrackOptions options = brisk_throw(4, 0.5);
+  options.rate_hz = 30.0;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+  EstimatorConfig by_frames = whole_flight_config();
+  by_frames.window_fit.max_frames = 10;
+  // WHEN both run over it
+  const auto a = make_estimator("ceres-drag");
+  const auto b = make_estimator("ceres-drag", by_frames);
+  const std::optional<Estimate> ea = run(*a, track.measurements);
+  const std::optional<Estimate> eb = run(*b, track.measurements);
+  // THEN the default fitted those 10 frames (drag_window_min_samples)
+  ASSERT_TRUE(ea && eb);
+  EXPECT_VEC_NEAR(ea->p_world, eb->p_world, 1e-7);
+  EXPECT_NEAR(ea->covariance(6, 6), eb->covariance(6, 6), 1e-3 * eb->covariance(6, 6));
 }
 
 TEST(CeresDrag, WindowSecondsLimitsTheWindow) {
   // GIVEN drag_window_s = 0.1 s versus max_frames = 21 (the same frames at 200 Hz)
   EstimatorConfig by_time;
   by_time.window_fit.drag_window_s = 0.1;
-  EstimatorConfig by_frames;
-  by_frames.window_fit.drag_window_s = 0.0;
+  EstimatorConfig by_frames = whole_flight_config();
   by_frames.window_fit.max_frames = 21;
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(5, 0.25));
   // WHEN both run over the track
@@ -419,7 +443,7 @@ TEST(CeresDrag, WithoutAPriorTheEstimatesAreBitForBitThoseBeforeTheScaling) {
     if (name == "ceres-drag-magnus") options.spin_world = 60.0 * side_axis(options.v0_world);
     const testing::SyntheticTrack track = testing::make_synthetic_track(options);
     // main's defaults of the time (085ab2b): the first fit at 4 measurements
-    EstimatorConfig config;
+    EstimatorConfig config = whole_flight_config();
     config.window_fit.min_measurements = 4;
     const auto estimator = make_estimator(name, config);
     int outliers = 0;
@@ -443,9 +467,10 @@ TEST(CeresDrag, UnmodelledAccelerationAddsTheBiasOfTheWindowToThePositionAndVelo
   // GIVEN a spin-free throw (no gate decision depends on the covariance) and
   // ceres-drag with and without an unmodelled acceleration of 2 m/s^2
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(13, 0.2));
-  EstimatorConfig none;
+  // (over the whole flight: T is then the track's span)
+  EstimatorConfig none = whole_flight_config();
   none.window_fit.unmodelled_accel_sigma = 0.0;
-  EstimatorConfig some;
+  EstimatorConfig some = whole_flight_config();
   some.window_fit.unmodelled_accel_sigma = 2.0;
   const auto a = make_estimator("ceres-drag", none);
   const auto b = make_estimator("ceres-drag", some);

@@ -105,6 +105,11 @@ struct WindowFitOptions {
   /// 0.15 s, over 0.03 ... 0.25 s and the whole flight): both folds chose it,
   /// 12.3 / 11.3 mm against 16.9 / 17.6 mm for the whole flight.
   double drag_window_s = 0.065;
+  /// ceres-drag: the window holds at least this many samples, however short
+  /// drag_window_s (at 180 Hz, 0.065 s holds 12, so this does not bind there; at
+  /// a 30 Hz camera the window spans 0.3 s instead of 2 samples). Not validated
+  /// on recorded data at low rates (there is none in the project).
+  int drag_window_min_samples = 10;
   /// Hard cap on the frames in the window (oldest dropped first); 0 = no cap.
   int max_frames = 0;
   /// Fewest measurements before the first fit.
