@@ -15,6 +15,9 @@ option(INTERCEPT_WARNINGS_AS_ERRORS "Treat warnings in intercept's own code as e
 set(INTERCEPT_SANITIZE "" CACHE STRING
     "Sanitizers for every intercept target, e.g. address;undefined (clang or GCC); empty: none")
 option(INTERCEPT_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+set(INTERCEPT_WITH_ROS AUTO CACHE STRING
+    "The ROS 1 module ros/ (bags, intercept_node): AUTO (when Debian's ROS packages are found), ON, OFF")
+set_property(CACHE INTERCEPT_WITH_ROS PROPERTY STRINGS AUTO ON OFF)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -31,6 +34,7 @@ add_subdirectory(prediction)
 add_subdirectory(estimation)  # and estimation/detection
 add_subdirectory(planning)
 add_subdirectory(sim)
+add_subdirectory(ros)  # optional: sets INTERCEPT_HAS_ROS
 set(INTERCEPT_HAS_ESTIMATION ON)
 set(INTERCEPT_HAS_DETECTION ON)
 

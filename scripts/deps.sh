@@ -11,6 +11,9 @@ packages=(
   libpcl-dev
   clang-14 libclang-rt-14-dev llvm-14 python3  # scripts/sanitize.sh, scripts/fuzz.sh
   jupyter-nbconvert python3-ipykernel python3-matplotlib python3-numpy python3-pandas  # notebooks
+  # the optional ROS 1 module ros/ (INTERCEPT_WITH_ROS): bags, intercept_node, roscore for its test
+  librosbag-dev libroscpp-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
+  libtf2-msgs-dev ros-core python3-rosbag
 )
 
 missing=()

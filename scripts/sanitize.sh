@@ -10,6 +10,8 @@
 #   scripts/sanitize.sh                 # deps, configure, build, ctest
 #   scripts/sanitize.sh --build-only    # deps, configure, build (used by fuzz.sh)
 #   scripts/sanitize.sh -R integration  # extra arguments go to ctest
+# The tree is configured without the ROS module (-DINTERCEPT_WITH_ROS=OFF): CI's proof that the
+# project configures, builds and passes without ROS (the normal suite builds and tests ros/).
 # BUILD_ASAN_DIR overrides the tree (default build-asan beside this script's repo).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -34,7 +36,8 @@ fi
 start=$(date +%s)
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
-  "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON -DINTERCEPT_BUILD_BENCH=OFF
+  "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON -DINTERCEPT_BUILD_BENCH=OFF \
+  -DINTERCEPT_WITH_ROS=OFF
 cmake --build "$build" -j"$(nproc)"
 echo "sanitize: build took $(( $(date +%s) - start )) s"
 [ "$build_only" -eq 1 ] && exit 0

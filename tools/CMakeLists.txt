@@ -10,12 +10,17 @@ add_library(intercept_cli STATIC
   intercept/cmd_detect.cpp
   intercept/cmd_scenario.cpp
   intercept/cmd_compare.cpp
-  intercept/cmd_study.cpp)
+  intercept/cmd_study.cpp
+  intercept/cmd_bag.cpp)
 target_include_directories(intercept_cli PUBLIC intercept)
 target_link_libraries(intercept_cli PUBLIC intercept::prediction intercept::estimation
                                            intercept::detection intercept::planning intercept::sim
                                            CLI11::CLI11 nlohmann_json::nlohmann_json)
 intercept_target_warnings(intercept_cli)
+if(INTERCEPT_HAS_ROS)  # `bag` and `scenario --bag`; without it they exit 2
+  target_link_libraries(intercept_cli PUBLIC intercept::ros)
+  target_compile_definitions(intercept_cli PRIVATE INTERCEPT_HAS_ROS)
+endif()
 
 add_executable(intercept intercept/main.cpp)
 target_link_libraries(intercept PRIVATE intercept_cli)

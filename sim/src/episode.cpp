@@ -111,7 +111,8 @@ struct EpisodeRunner::Buffers {
 EpisodeRunner::EpisodeRunner() : buffers_(std::make_unique<Buffers>()) {}
 EpisodeRunner::~EpisodeRunner() = default;
 
-EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner& planner) {
+EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner& planner,
+                                 EpisodeObserver* observer) {
   config.validate();
   EpisodeResult result;
   EpisodeSummary& summary = result.summary;
@@ -179,8 +180,14 @@ EpisodeResult EpisodeRunner::run(const EpisodeConfig& config, planning::Planner&
       fault("camera frame queue overflow", t);
       break;
     }
-    while (const PoseMessage* pose = world.next_pose(tick)) agent.on_pose(*pose);
-    while (const FrameInFlight* frame = world.next_frame(tick)) deliver(*frame, t);
+    while (const PoseMessage* pose = world.next_pose(tick)) {
+      if (observer != nullptr) observer->on_pose(*pose);
+      agent.on_pose(*pose);
+    }
+    while (const FrameInFlight* frame = world.next_frame(tick)) {
+      if (observer != nullptr) observer->on_frame(frame->message);
+      deliver(*frame, t);
+    }
 
     world.step(agent.control(world.uav_estimate(), world.dt_s()));
     const double t_next = world.t_of(tick + 1);

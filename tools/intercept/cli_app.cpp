@@ -22,6 +22,7 @@ int run(int argc, const char* const* argv) {
       add_list_command(app),     add_predict_command(app), add_fit_command(app),
       add_evaluate_command(app), add_detect_command(app),  add_scenario_command(app),
       add_compare_command(app),  add_merge_command(app),   add_study_command(app),
+      add_bag_command(app),
   };
   try {
     app.parse(argc, argv);

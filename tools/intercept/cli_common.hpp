@@ -38,6 +38,7 @@ Command add_scenario_command(CLI::App& root);
 Command add_compare_command(CLI::App& root);
 Command add_merge_command(CLI::App& root);
 Command add_study_command(CLI::App& root);
+Command add_bag_command(CLI::App& root);  ///< cmd_bag.cpp (needs the ROS module)
 
 /// "X,Y,Z" with exactly `count` finite numbers; throws intercept::Error naming `flag`.
 std::vector<double> parse_numbers(const std::string& text, std::size_t count,

@@ -1,5 +1,6 @@
 // intercept scenario NAME: one closed-loop episode of a scenario (sim/scenario.hpp),
-// with its summary on stdout and, with --out DIR, DIR/log.csv (one row per camera frame).
+// with its summary on stdout and, with --out DIR, DIR/log.csv (one row per camera frame);
+// with --bag OUT.bag (the ROS module), the episode's sensor messages as a ROS bag.
 
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,9 @@
 #include "intercept/prediction/error.hpp"
 #include "intercept/sim/campaign.hpp"
 #include "intercept/sim/scenario.hpp"
+#ifdef INTERCEPT_HAS_ROS
+#include "intercept/ros/bag_io.hpp"
+#endif
 
 namespace intercept::cli {
 namespace {
@@ -28,8 +32,56 @@ struct ScenarioArgs {
   double time_scale = 1.0;
   std::string prior;
   std::string out_dir;
+  std::string bag;
+  std::string bag_compression = "lz4";
   bool json = false;
 };
+
+#ifdef INTERCEPT_HAS_ROS
+// The episode's sensor messages as a bag, in the conventions `intercept bag` reads (REP-103/105,
+// MAVROS, RealSense): each rendered cloud (organised, point_step 16, x y z rgb) on
+// /camera/depth/color/points in camera_depth_optical_frame, stamped with the camera's reported
+// exposure time; each odometry pose as nav_msgs/Odometry map -> base_link (ENU, FLU; twist in
+// the body frame; its reported sigmas on the covariance diagonal) on /mavros/local_position/odom;
+// the camera mount base_link -> camera_depth_optical_frame on /tf_static. Bag time = the
+// message's delivery time in the episode (at least 1 ns).
+class BagRecorder final : public sim::EpisodeObserver {
+ public:
+  BagRecorder(const std::string& path, ros::BagCompression compression,
+              const Eigen::Isometry3d& T_body_camera, double t0_s)
+      : bag_(ros::open_bag_writer(path, compression)) {
+    bag_->write_static_transforms(t0_s, {{"base_link", kCameraFrame, T_body_camera}});
+  }
+  void on_pose(const sim::PoseMessage& pose) override {
+    ros::OdometrySample sample;
+    sample.t_s = pose.t_stamp_s;
+    sample.p_world = pose.p_world;
+    sample.q_world_body = pose.q_world_body;
+    sample.v_world = pose.v_world;
+    sample.position_sigma_m = pose.position_sigma_m;
+    sample.attitude_sigma_rad = pose.attitude_sigma_rad;
+    bag_->write_odometry("/mavros/local_position/odom", pose.t_delivered_s, sample, "map",
+                         "base_link");
+  }
+  void on_frame(const sim::CameraMessage& frame) override {
+    if (frame.cloud == nullptr) return;  // measurement mode: no pixels to record
+    ros::PointCloudMessage message;
+    ros::encode_cloud(*frame.cloud, {16, false, true}, bytes_, message);
+    message.t_stamp_s = frame.t_stamp_s;
+    message.frame_id = kCameraFrame;
+    bag_->write_cloud("/camera/depth/color/points", frame.t_delivered_s, message);
+    clouds_ += 1;
+  }
+  int clouds() const { return clouds_; }
+  void close() { bag_->close(); }
+
+ private:
+  static constexpr const char* kCameraFrame = "camera_depth_optical_frame";
+  std::unique_ptr<ros::BagWriter> bag_;
+  std::vector<std::uint8_t> bytes_;
+  int clouds_ = 0;
+};
+#endif
 
 int run_scenario(const ScenarioArgs& args) {
   sim::CampaignSpec check;  // validates the three names with the usual "known ..." messages
@@ -68,7 +120,38 @@ int run_scenario(const ScenarioArgs& args) {
     log.open(path);
     if (error || !log) throw Error("--out: cannot write " + path);
   }
-  const sim::EpisodeResult result = sim::run_episode(scenario.episode, *planner);
+  sim::EpisodeObserver* observer = nullptr;
+#ifdef INTERCEPT_HAS_ROS
+  std::unique_ptr<BagRecorder> recorder;
+  if (!args.bag.empty()) {
+    if (*mode != sim::CameraMode::kRendered) {
+      throw Error(
+          "--bag: needs the rendered camera (--mode rendered): measurement mode has no "
+          "point clouds");
+    }
+    ros::BagCompression compression = ros::BagCompression::kLz4;
+    if (args.bag_compression == "none") {
+      compression = ros::BagCompression::kNone;
+    } else if (args.bag_compression == "bz2") {
+      compression = ros::BagCompression::kBz2;
+    } else if (args.bag_compression != "lz4") {
+      throw Error("--bag-compression: expected none, bz2 or lz4, got '" + args.bag_compression +
+                  "'");
+    }
+    const double t0 = scenario.episode.ball_path ? scenario.episode.ball_path->t0_s()
+                                                 : scenario.episode.ball_launch.t_s;
+    recorder = std::make_unique<BagRecorder>(args.bag, compression,
+                                             scenario.episode.camera.T_body_camera, t0);
+    observer = recorder.get();
+  }
+#else
+  if (!args.bag.empty()) throw Error("--bag: built without ROS (INTERCEPT_WITH_ROS=OFF)");
+#endif
+  sim::EpisodeRunner runner;
+  const sim::EpisodeResult result = runner.run(scenario.episode, *planner, observer);
+#ifdef INTERCEPT_HAS_ROS
+  if (recorder) recorder->close();
+#endif
   const sim::EpisodeSummary& s = result.summary;
   if (log.is_open()) sim::write_log_csv(log, result.log);
 
@@ -86,6 +169,7 @@ int run_scenario(const ScenarioArgs& args) {
                         {"frames", s.frames},
                         {"detections", s.detections}};
   if (!s.fault.empty()) out["fault"] = s.fault;
+  if (!args.bag.empty()) out["bag"] = args.bag;
   if (args.json) {
     std::cout << out.dump(2) << "\n";
   } else {
@@ -136,6 +220,12 @@ Command add_scenario_command(CLI::App& root) {
                   "estimate them")
       ->type_name("PRIOR.json");
   app->add_option("--out", args->out_dir, "Write DIR/log.csv, one row per camera frame");
+  app->add_option("--bag", args->bag,
+                  "Write the episode's clouds, odometry and camera mount as a ROS bag (needs the "
+                  "ROS module and the rendered camera)")
+      ->type_name("OUT.bag");
+  app->add_option("--bag-compression", args->bag_compression, "--bag's chunks: none, bz2 or lz4")
+      ->capture_default_str();
   app->add_flag("--json", args->json, "One JSON document on stdout");
   return {app, [args]() { return run_scenario(*args); }};
 }

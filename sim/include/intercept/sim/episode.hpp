@@ -38,6 +38,7 @@
 #include "intercept/sim/episode_config.hpp"
 #include "intercept/sim/odometry.hpp"
 #include "intercept/sim/quadrotor.hpp"
+#include "intercept/sim/sensor_messages.hpp"
 
 namespace intercept::sim {
 
@@ -105,6 +106,15 @@ struct EpisodeResult {
   std::vector<FrameRecord> log;  ///< empty unless record_log
 };
 
+/// Sees the sensors' messages as the agent receives them, in delivery order (`scenario --bag`
+/// records them). The cloud of a rendered frame is valid only during the call.
+class EpisodeObserver {
+ public:
+  virtual ~EpisodeObserver() = default;
+  virtual void on_pose(const PoseMessage& pose) = 0;
+  virtual void on_frame(const CameraMessage& frame) = 0;
+};
+
 /// Runs one episode; reusable (keeps its buffers between runs). Throws
 /// intercept::Error only for an invalid config or an unknown estimator name;
 /// everything that goes wrong inside the episode is reported in the summary.
@@ -115,7 +125,8 @@ class EpisodeRunner {
   EpisodeRunner(const EpisodeRunner&) = delete;
   EpisodeRunner& operator=(const EpisodeRunner&) = delete;
 
-  EpisodeResult run(const EpisodeConfig& config, planning::Planner& planner);
+  EpisodeResult run(const EpisodeConfig& config, planning::Planner& planner,
+                    EpisodeObserver* observer = nullptr);
 
  private:
   struct Buffers;

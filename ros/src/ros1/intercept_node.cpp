@@ -1,0 +1,274 @@
+// intercept_node (ROS 1, roscpp): depth clouds and odometry in, MAVROS position setpoints out.
+//
+// Subscribes ~cloud_topic (sensor_msgs/PointCloud2, default /camera/depth/color/points),
+// ~odom_topic (nav_msgs/Odometry, default /mavros/local_position/odom) and /tf_static (the
+// camera mount: the chain from ~body_frame, default base_link, to the cloud's frame; unless
+// ~extrinsics X,Y,Z,QX,QY,QZ,QW is given). Per cloud: detection -> estimator (~estimator,
+// default ekf-drag-magnus) -> prediction -> planner (~planner, default fastest), then publishes
+//   ~setpoint_topic   geometry_msgs/PoseStamped (default /mavros/setpoint_position/local; ENU,
+//                     frame ~world_frame, default map; stamp = the cloud's), when planned;
+//   ~estimate         geometry_msgs/PointStamped, and ~estimate_covariance
+//                     geometry_msgs/PoseWithCovarianceStamped (position block), with an estimate;
+//   ~predicted_path   nav_msgs/Path, with a prediction;
+//   ~processing_time  std_msgs/Float64: the cloud callback's own time [s], arrival to published.
+// The cloud subscription keeps one message (queue 1: a frame that waits is dropped, never
+// queued); the callbacks do no I/O (publishing is queued by roscpp; logging is throttled unless
+// ~log_frames). Bad parameters exit 2 with the library's validation message.
+
+#include <geometry_msgs/PointStamped.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <nav_msgs/Odometry.h>
+#include <nav_msgs/Path.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Float64.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "conversions.hpp"
+#include "intercept/prediction/error.hpp"
+#include "intercept/ros/bag_io.hpp"
+#include "intercept/ros/node_core.hpp"
+
+namespace intercept::ros {
+namespace {
+
+template <class T>
+std::optional<T> optional_param(const ::ros::NodeHandle& nh, const std::string& name) {
+  T value;
+  if (nh.getParam(name, value)) return value;
+  return std::nullopt;
+}
+
+std::optional<double> number_param(const ::ros::NodeHandle& nh, const std::string& name) {
+  double value;
+  if (nh.getParam(name, value)) return value;
+  int integer;
+  if (nh.getParam(name, integer)) return static_cast<double>(integer);
+  if (nh.hasParam(name)) throw Error("~" + name + ": expected a number");
+  return std::nullopt;
+}
+
+template <std::size_t N, class T>
+std::optional<std::array<T, N>> array_param(const ::ros::NodeHandle& nh, const std::string& name) {
+  if (!nh.hasParam(name)) return std::nullopt;
+  std::vector<double> values;
+  if (!nh.getParam(name, values)) {
+    std::string text;
+    if (!nh.getParam(name, text)) throw Error("~" + name + ": expected a list of numbers");
+    // "X,Y,Z,..." as one string (what `_extrinsics:=...` gives on the command line).
+    std::size_t start = 0;
+    while (start <= text.size()) {
+      const std::size_t comma = text.find(',', start);
+      const std::string item =
+          text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      char* end = nullptr;
+      const double value = std::strtod(item.c_str(), &end);
+      if (item.empty() || end == item.c_str() || *end != '\0' || !std::isfinite(value)) {
+        throw Error("~" + name + ": '" + item + "' is not a finite number");
+      }
+      values.push_back(value);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+  }
+  if (values.size() != N) {
+    throw Error("~" + name + ": expected " + std::to_string(N) + " numbers, got " +
+                std::to_string(values.size()));
+  }
+  std::array<T, N> out{};
+  for (std::size_t i = 0; i < N; ++i) {
+    if (!std::isfinite(values[i])) throw Error("~" + name + ": not finite");
+    out[i] = static_cast<T>(values[i]);
+  }
+  return out;
+}
+
+NodeSettings read_settings(const ::ros::NodeHandle& nh) {
+  NodeSettings s;
+  nh.param<std::string>("estimator", s.estimator, s.estimator);
+  nh.param<std::string>("planner", s.planner, s.planner);
+  nh.param<std::string>("detector_config", s.detector_config, "");
+  s.rgb_min = array_param<3, int>(nh, "detection/rgb_min");
+  s.rgb_max = array_param<3, int>(nh, "detection/rgb_max");
+  s.ball_radius_m = number_param(nh, "detection/ball_radius");
+  s.fringe_sigma = number_param(nh, "detection/fringe_sigma");
+  s.gate_sigma = number_param(nh, "detection/gate_sigma");
+  if (const auto m = number_param(nh, "detection/min_points")) s.min_points = static_cast<int>(*m);
+  s.extrinsics = array_param<7, double>(nh, "extrinsics");
+  s.max_horizontal_speed_m_s = number_param(nh, "uav/max_horizontal_speed");
+  s.max_horizontal_acceleration_m_s2 = number_param(nh, "uav/max_horizontal_acceleration");
+  s.max_speed_up_m_s = number_param(nh, "uav/max_speed_up");
+  s.max_speed_down_m_s = number_param(nh, "uav/max_speed_down");
+  s.max_acceleration_up_m_s2 = number_param(nh, "uav/max_acceleration_up");
+  s.max_acceleration_down_m_s2 = number_param(nh, "uav/max_acceleration_down");
+  s.max_tilt_deg = number_param(nh, "uav/max_tilt_deg");
+  s.min_height_m = number_param(nh, "uav/min_height");
+  s.max_height_m = number_param(nh, "uav/max_height");
+  if (const auto gap = number_param(nh, "max_odometry_gap")) s.max_pose_gap_s = *gap;
+  return s;
+}
+
+class InterceptNode {
+ public:
+  InterceptNode(::ros::NodeHandle& nh, ::ros::NodeHandle& private_nh, const NodeSettings& settings)
+      : core_(settings) {
+    private_nh.param<std::string>("world_frame", world_frame_, "map");
+    private_nh.param<std::string>("body_frame", body_frame_, "base_link");
+    private_nh.param<bool>("log_frames", log_frames_, false);
+    std::string cloud_topic, odom_topic, setpoint_topic;
+    private_nh.param<std::string>("cloud_topic", cloud_topic, "/camera/depth/color/points");
+    private_nh.param<std::string>("odom_topic", odom_topic, "/mavros/local_position/odom");
+    private_nh.param<std::string>("setpoint_topic", setpoint_topic,
+                                  "/mavros/setpoint_position/local");
+    setpoint_ = nh.advertise<geometry_msgs::PoseStamped>(setpoint_topic, 10);
+    estimate_ = private_nh.advertise<geometry_msgs::PointStamped>("estimate", 10);
+    covariance_ =
+        private_nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("estimate_covariance", 10);
+    path_ = private_nh.advertise<nav_msgs::Path>("predicted_path", 10);
+    timing_ = private_nh.advertise<std_msgs::Float64>("processing_time", 10);
+    const ::ros::TransportHints hints = ::ros::TransportHints().tcpNoDelay();
+    odometry_sub_ = nh.subscribe(odom_topic, 50, &InterceptNode::on_odometry, this, hints);
+    tf_sub_ = nh.subscribe("/tf_static", 10, &InterceptNode::on_tf_static, this, hints);
+    cloud_sub_ = nh.subscribe(cloud_topic, 1, &InterceptNode::on_cloud, this, hints);
+    ROS_INFO("intercept_node: %s -> %s, %s and %s, setpoints on %s", cloud_topic.c_str(),
+             "detection", settings.estimator.c_str(), settings.planner.c_str(),
+             setpoint_topic.c_str());
+  }
+
+ private:
+  void on_odometry(const nav_msgs::Odometry::ConstPtr& message) {
+    core_.on_odometry(ros1::sample_of(*message));
+  }
+
+  void on_tf_static(const tf2_msgs::TFMessage::ConstPtr& message) {
+    for (const geometry_msgs::TransformStamped& t : message->transforms) {
+      transforms_[t.child_frame_id] = {t.header.frame_id, t.child_frame_id,
+                                       ros1::isometry_of(t.transform)};
+    }
+    mount_frame_.clear();  // looked up again for the next cloud
+  }
+
+  void on_cloud(const sensor_msgs::PointCloud2::ConstPtr& message) {
+    const auto arrival = std::chrono::steady_clock::now();
+    if (message->header.stamp <= last_stamp_) return;  // stale or duplicate: dropped
+    last_stamp_ = message->header.stamp;
+    ros1::cloud_of(*message, cloud_);
+    if (!tf_mount_given_ && mount_frame_ != cloud_.frame_id) {
+      if (const auto mount = find_mount(transforms_, cloud_.frame_id, body_frame_)) {
+        core_.set_mount(*mount);
+        mount_frame_ = cloud_.frame_id;
+      }
+    }
+    const NodeFrame& frame = core_.on_cloud(cloud_);
+    const std_msgs::Header header = header_of(message->header.stamp);
+    if (frame.has_setpoint) {
+      geometry_msgs::PoseStamped setpoint;
+      setpoint.header = header;
+      setpoint.pose.position.x = frame.setpoint_world.x();
+      setpoint.pose.position.y = frame.setpoint_world.y();
+      setpoint.pose.position.z = frame.setpoint_world.z();
+      setpoint.pose.orientation.w = std::cos(0.5 * frame.setpoint_yaw_rad);
+      setpoint.pose.orientation.z = std::sin(0.5 * frame.setpoint_yaw_rad);
+      setpoint_.publish(setpoint);
+    }
+    if (frame.has_estimate) {
+      geometry_msgs::PointStamped point;
+      point.header = header;
+      point.point.x = frame.estimate_world.x();
+      point.point.y = frame.estimate_world.y();
+      point.point.z = frame.estimate_world.z();
+      estimate_.publish(point);
+      geometry_msgs::PoseWithCovarianceStamped pose;
+      pose.header = header;
+      pose.pose.pose.position = point.point;
+      pose.pose.pose.orientation.w = 1.0;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c)
+          pose.pose.covariance[r * 6 + c] = frame.estimate_covariance(r, c);
+      }
+      covariance_.publish(pose);
+    }
+    if (!frame.path.empty()) {
+      nav_msgs::Path path;
+      path.header = header;
+      path.poses.resize(frame.path.size());
+      for (std::size_t i = 0; i < frame.path.size(); ++i) {
+        geometry_msgs::PoseStamped& p = path.poses[i];
+        p.header.frame_id = world_frame_;
+        p.header.stamp.fromSec(std::max(0.0, frame.path[i].first));
+        p.pose.position.x = frame.path[i].second.x();
+        p.pose.position.y = frame.path[i].second.y();
+        p.pose.position.z = frame.path[i].second.z();
+        p.pose.orientation.w = 1.0;
+      }
+      path_.publish(path);
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - arrival).count();
+    std_msgs::Float64 timing;
+    timing.data = seconds;
+    timing_.publish(timing);
+    if (log_frames_) {
+      // One line per cloud for tests and tuning (ROS_INFO's output is buffered by rosconsole).
+      ROS_INFO("frame stamp=%.9f status=%s detected=%d setpoint=%d processing_ms=%.3f",
+               message->header.stamp.toSec(), frame.status.c_str(), frame.detected ? 1 : 0,
+               frame.has_setpoint ? 1 : 0, 1e3 * seconds);
+    } else {
+      ROS_DEBUG_THROTTLE(1.0, "intercept_node: %s, %.2f ms", frame.status.c_str(), 1e3 * seconds);
+    }
+    if (frame.status == "no-mount") {
+      ROS_WARN_THROTTLE(5.0,
+                        "intercept_node: no /tf_static chain from '%s' to '%s' yet "
+                        "(or set ~extrinsics)",
+                        body_frame_.c_str(), cloud_.frame_id.c_str());
+    }
+  }
+
+  std_msgs::Header header_of(const ::ros::Time& stamp) const {
+    std_msgs::Header header;
+    header.stamp = stamp;
+    header.frame_id = world_frame_;
+    return header;
+  }
+
+  NodeCore core_;
+  bool tf_mount_given_ = core_.has_mount();
+  std::string world_frame_, body_frame_;
+  bool log_frames_ = false;
+  ::ros::Publisher setpoint_, estimate_, covariance_, path_, timing_;
+  ::ros::Subscriber odometry_sub_, tf_sub_, cloud_sub_;
+  std::map<std::string, FrameTransform> transforms_;
+  std::string mount_frame_;
+  ::ros::Time last_stamp_;
+  PointCloudMessage cloud_;
+};
+
+}  // namespace
+}  // namespace intercept::ros
+
+int main(int argc, char** argv) {
+  ::ros::init(argc, argv, "intercept_node");
+  ::ros::NodeHandle nh;
+  ::ros::NodeHandle private_nh("~");
+  std::unique_ptr<intercept::ros::InterceptNode> node;
+  try {
+    node = std::make_unique<intercept::ros::InterceptNode>(
+        nh, private_nh, intercept::ros::read_settings(private_nh));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  ::ros::spin();
+  node.reset();
+  return 0;
+}

@@ -1,0 +1,253 @@
+// intercept_node on a private ROS master: roscore on 127.0.0.1 at a free port
+// (ROS_MASTER_URI=http://127.0.0.1:PORT and ROS_IP=127.0.0.1, so no process advertises any other
+// address), `rosbag play` of a sim bag (`scenario D --seed 3 --bag`, 640 x 480 clouds), `rosbag
+// record` of the node's setpoints. THEN every cloud's setpoint equals the same pipeline run
+// offline on the same bag (intercept::ros::Pipeline, the node's parameters) to 1e-9 m, frame by
+// frame; the node's own processing time per cloud (arrival to published) is within 5 ms; it
+// exits 0 on SIGINT. Every process started is in its own process group, stopped with SIGINT and
+// killed (SIGKILL) if still there after a bounded wait; every wait is bounded.
+
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "intercept/ros/bag_io.hpp"
+#include "intercept/ros/pipeline.hpp"
+#include "intercept/testing/run_command.hpp"
+
+namespace intercept {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+int free_loopback_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = 0;
+  socklen_t length = sizeof address;
+  int port = -1;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0 &&
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) == 0) {
+    port = ntohs(address.sin_port);
+  }
+  ::close(fd);
+  return port;
+}
+
+bool loopback_port_open(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  const bool open = ::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0;
+  ::close(fd);
+  return open;
+}
+
+/// A child process in its own process group, its output in a log file; stopped and reaped on
+/// destruction (SIGINT, then SIGKILL to the whole group after 5 s).
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv, const std::string& log) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::setpgid(0, 0);
+      std::FILE* out = std::freopen(log.c_str(), "w", stdout);
+      if (out != nullptr) ::dup2(::fileno(stdout), STDERR_FILENO);
+      std::vector<char*> args;
+      for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      args.push_back(nullptr);
+      ::execvp(args[0], args.data());
+      std::_Exit(127);
+    }
+    if (pid_ > 0) ::setpgid(pid_, pid_);
+  }
+  ~Child() { stop(std::chrono::seconds(5)); }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  bool running() { return pid_ > 0 && !exit_code_ && !poll(); }
+  /// Waits up to `timeout` for the process to exit; its exit code (128 + signal), or empty.
+  std::optional<int> wait(std::chrono::milliseconds timeout) {
+    const auto end = Clock::now() + timeout;
+    while (pid_ > 0 && !exit_code_) {
+      if (poll()) break;
+      if (Clock::now() > end) return std::nullopt;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return exit_code_;
+  }
+  /// SIGINT to the group, wait; then SIGKILL to the group. Returns the exit code after SIGINT.
+  std::optional<int> stop(std::chrono::milliseconds timeout) {
+    if (pid_ <= 0) return exit_code_;
+    std::optional<int> code = exit_code_;
+    if (!code) {
+      ::kill(-pid_, SIGINT);
+      code = wait(timeout);
+    }
+    ::kill(-pid_, SIGKILL);  // whatever of the group is left (roscore's children)
+    if (!exit_code_) wait(std::chrono::seconds(5));
+    pid_ = -1;
+    return code;
+  }
+
+ private:
+  bool poll() {
+    int status = 0;
+    const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+    if (r != pid_) return false;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return true;
+  }
+  pid_t pid_ = -1;
+  std::optional<int> exit_code_;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+struct Collected final : ros::BagHandler {
+  ros::Pipeline* pipeline = nullptr;
+  std::map<std::string, ros::FrameTransform> transforms;
+  bool mounted = false;
+  std::map<double, planning::Setpoint> setpoints;  // by cloud stamp
+  int clouds = 0;
+  std::vector<ros::OdometrySample> poses;  // without a pipeline: the recorded setpoints
+  void on_cloud(const ros::PointCloudMessage& cloud) override {
+    clouds += 1;
+    if (!mounted) {
+      const auto mount = ros::find_mount(transforms, cloud.frame_id, "base_link");
+      if (!mount) return;
+      pipeline->set_mount(*mount);
+      mounted = true;
+    }
+    const ros::FrameResult result = pipeline->on_cloud(cloud);
+    if (result.status == ros::FrameStatus::kPlanned && result.has_setpoint) {
+      setpoints[cloud.t_stamp_s] = result.setpoint;
+    }
+  }
+  void on_odometry(const ros::OdometrySample& pose, const std::string&) override {
+    if (pipeline != nullptr) {
+      pipeline->on_odometry(pose);
+    } else {
+      poses.push_back(pose);
+    }
+  }
+  void on_transform(const ros::FrameTransform& t) override { transforms[t.child_frame] = t; }
+};
+
+TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
+  const std::string dir = testing::make_temp_dir("intercept_node_test");
+  const std::string sim_bag = dir + "/d3.bag";
+  const auto scenario =
+      testing::run_command(INTERCEPT_CLI, {"scenario", "D", "--seed", "3", "--bag", sim_bag});
+  ASSERT_EQ(scenario.exit_code, 0) << scenario.err;
+
+  // GIVEN a private master on the loopback only
+  const int port = free_loopback_port();
+  ASSERT_GT(port, 0);
+  const std::string master = "http://127.0.0.1:" + std::to_string(port);
+  ::setenv("ROS_MASTER_URI", master.c_str(), 1);
+  ::setenv("ROS_IP", "127.0.0.1", 1);
+  ::unsetenv("ROS_HOSTNAME");
+  ::setenv("ROS_HOME", (dir + "/ros_home").c_str(), 1);
+  ::setenv("ROS_LOG_DIR", (dir + "/ros_log").c_str(), 1);
+  ::setenv("ROSCONSOLE_STDOUT_LINE_BUFFERED", "1", 1);
+  Child roscore({"roscore", "-p", std::to_string(port)}, dir + "/roscore.log");
+  const auto deadline = Clock::now() + std::chrono::seconds(30);
+  while (!loopback_port_open(port) && Clock::now() < deadline && roscore.running()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(loopback_port_open(port)) << slurp(dir + "/roscore.log");
+
+  // WHEN the node runs and the bag is played to it, its setpoints recorded
+  const std::string node_log = dir + "/node.log";
+  Child node({INTERCEPT_NODE, "_log_frames:=true"}, node_log);
+  const std::string recorded = dir + "/setpoints.bag";
+  Child record({"rosbag", "record", "-O", recorded, "/mavros/setpoint_position/local"},
+               dir + "/record.log");
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // the node and the recorder register
+  ASSERT_TRUE(node.running()) << slurp(node_log);
+  Child play({"rosbag", "play", "--wait-for-subscribers", "-d", "1", sim_bag}, dir + "/play.log");
+  const std::optional<int> played = play.wait(std::chrono::seconds(90));
+  ASSERT_TRUE(played.has_value()) << "rosbag play did not finish in 90 s";
+  EXPECT_EQ(*played, 0) << slurp(dir + "/play.log");
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // the last setpoints reach the recorder
+  const std::optional<int> recorder_exit = record.stop(std::chrono::seconds(10));
+  EXPECT_TRUE(recorder_exit.has_value());
+  // THEN it shuts down cleanly on SIGINT
+  const std::optional<int> node_exit = node.stop(std::chrono::seconds(10));
+  ASSERT_TRUE(node_exit.has_value()) << "intercept_node did not exit within 10 s of SIGINT";
+  EXPECT_EQ(*node_exit, 0) << slurp(node_log);
+  roscore.stop(std::chrono::seconds(10));
+
+  // The same pipeline offline on the same bag.
+  ros::Pipeline pipeline(ros::pipeline_options(ros::NodeSettings{}));
+  Collected offline;
+  offline.pipeline = &pipeline;
+  ros::open_bag_reader(sim_bag)->read("/camera/depth/color/points", "/mavros/local_position/odom",
+                                      true, offline);
+  ASSERT_GT(offline.setpoints.size(), 10u);
+
+  Collected live;
+  ros::open_bag_reader(recorded)->read("", "/mavros/setpoint_position/local", false, live);
+  EXPECT_EQ(live.poses.size(), offline.setpoints.size()) << "frames dropped or missing";
+  double worst = 0.0;
+  std::size_t compared = 0;
+  for (const ros::OdometrySample& setpoint : live.poses) {
+    const auto it = offline.setpoints.find(setpoint.t_s);
+    ASSERT_NE(it, offline.setpoints.end()) << "a setpoint at a stamp the bag has no cloud for";
+    const double d = (setpoint.p_world - it->second.p_world).norm();
+    worst = std::max(worst, d);
+    EXPECT_LE(d, 1e-9) << "cloud at " << setpoint.t_s;
+    const double yaw = 2.0 * std::atan2(setpoint.q_world_body.z(), setpoint.q_world_body.w());
+    EXPECT_NEAR(std::remainder(yaw - it->second.yaw_rad, 2.0 * M_PI), 0.0, 1e-9);
+    compared += 1;
+  }
+
+  // Its own processing time per cloud (arrival to published).
+  const std::string log = slurp(node_log);
+  const std::regex line("frame stamp=[0-9.]+ status=([a-z-]+) .*processing_ms=([0-9.]+)");
+  std::vector<double> ms;
+  for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator();
+       ++it) {
+    ms.push_back(std::stod((*it)[2]));
+  }
+  ASSERT_EQ(ms.size(), static_cast<std::size_t>(offline.clouds)) << "clouds the node saw";
+  std::vector<double> sorted = ms;
+  std::sort(sorted.begin(), sorted.end());
+  std::printf(
+      "[ node ] %zu setpoints compared, largest difference %.3g m; processing time per "
+      "640x480 cloud: median %.2f ms, max %.2f ms over %zu clouds\n",
+      compared, worst, sorted[sorted.size() / 2], sorted.back(), sorted.size());
+  for (std::size_t i = 0; i < ms.size(); ++i) EXPECT_LE(ms[i], 5.0) << "cloud " << i;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace intercept
