@@ -43,33 +43,35 @@ struct ScenarioArgs {
 // /camera/depth/color/points in camera_depth_optical_frame, stamped with the camera's reported
 // exposure time; each odometry pose as nav_msgs/Odometry map -> base_link (ENU, FLU; twist in
 // the body frame; its reported sigmas on the covariance diagonal) on /mavros/local_position/odom;
-// the camera mount base_link -> camera_depth_optical_frame on /tf_static. Bag time = the
-// message's delivery time in the episode (at least 1 ns).
+// the camera mount base_link -> camera_depth_optical_frame on /tf_static. ROS 1 time cannot be
+// negative and the sim's odometry starts before t = 0: every stamp is the episode's time plus
+// kEpochS (100 s); bag time = the message's delivery time in the episode plus kEpochS.
 class BagRecorder final : public sim::EpisodeObserver {
  public:
+  static constexpr double kEpochS = 100.0;
   BagRecorder(const std::string& path, ros::BagCompression compression,
               const Eigen::Isometry3d& T_body_camera, double t0_s)
       : bag_(ros::open_bag_writer(path, compression)) {
-    bag_->write_static_transforms(t0_s, {{"base_link", kCameraFrame, T_body_camera}});
+    bag_->write_static_transforms(kEpochS + t0_s, {{"base_link", kCameraFrame, T_body_camera}});
   }
   void on_pose(const sim::PoseMessage& pose) override {
     ros::OdometrySample sample;
-    sample.t_s = pose.t_stamp_s;
+    sample.t_s = kEpochS + pose.t_stamp_s;
     sample.p_world = pose.p_world;
     sample.q_world_body = pose.q_world_body;
     sample.v_world = pose.v_world;
     sample.position_sigma_m = pose.position_sigma_m;
     sample.attitude_sigma_rad = pose.attitude_sigma_rad;
-    bag_->write_odometry("/mavros/local_position/odom", pose.t_delivered_s, sample, "map",
+    bag_->write_odometry("/mavros/local_position/odom", kEpochS + pose.t_delivered_s, sample, "map",
                          "base_link");
   }
   void on_frame(const sim::CameraMessage& frame) override {
     if (frame.cloud == nullptr) return;  // measurement mode: no pixels to record
     ros::PointCloudMessage message;
     ros::encode_cloud(*frame.cloud, {16, false, true}, bytes_, message);
-    message.t_stamp_s = frame.t_stamp_s;
+    message.t_stamp_s = kEpochS + frame.t_stamp_s;
     message.frame_id = kCameraFrame;
-    bag_->write_cloud("/camera/depth/color/points", frame.t_delivered_s, message);
+    bag_->write_cloud("/camera/depth/color/points", kEpochS + frame.t_delivered_s, message);
     clouds_ += 1;
   }
   int clouds() const { return clouds_; }
@@ -169,7 +171,12 @@ int run_scenario(const ScenarioArgs& args) {
                         {"frames", s.frames},
                         {"detections", s.detections}};
   if (!s.fault.empty()) out["fault"] = s.fault;
-  if (!args.bag.empty()) out["bag"] = args.bag;
+  if (!args.bag.empty()) {
+    out["bag"] = args.bag;
+#ifdef INTERCEPT_HAS_ROS
+    out["bag_time_offset_s"] = BagRecorder::kEpochS;
+#endif
+  }
   if (args.json) {
     std::cout << out.dump(2) << "\n";
   } else {
