@@ -6,8 +6,12 @@ intercept_add_test_suite(intercept_cli_tests SOURCES test_cli.cpp test_cli_track
   test_cli_bad_input.cpp
   test_cli_fit.cpp
   test_cli_prior.cpp
+  test_cli_bag.cpp
   LIBS intercept_test_tracks intercept::detection)
 target_compile_definitions(intercept_cli_tests PRIVATE
   INTERCEPT_CLI="$<TARGET_FILE:intercept>"
   INTERCEPT_CLI_SCRATCH_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(intercept_cli_tests intercept)
+if(INTERCEPT_HAS_ROS)
+  target_compile_definitions(intercept_cli_tests PRIVATE INTERCEPT_HAS_ROS)
+endif()

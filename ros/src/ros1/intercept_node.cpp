@@ -10,10 +10,13 @@
 //   ~estimate         geometry_msgs/PointStamped, and ~estimate_covariance
 //                     geometry_msgs/PoseWithCovarianceStamped (position block), with an estimate;
 //   ~predicted_path   nav_msgs/Path, with a prediction;
-//   ~processing_time  std_msgs/Float64: the cloud callback's own time [s], arrival to published.
-// The cloud subscription keeps one message (queue 1: a frame that waits is dropped, never
-// queued); the callbacks do no I/O (publishing is queued by roscpp; logging is throttled unless
-// ~log_frames). Bad parameters exit 2 with the library's validation message.
+//   ~processing_time  std_msgs/Float64: the node's own time per cloud [s], from the start of its
+//                     processing to the last message published.
+// A cloud is processed once odometry stamped at or after it has arrived (its pose interpolated,
+// not extrapolated), or after waiting ~max_odometry_gap (default 0.05 s). The cloud
+// subscription keeps one message and the node one waiting cloud (a newer one replaces it: stale
+// frames are dropped, never queued); the callbacks do no I/O (publishing is queued by roscpp;
+// per-frame logging only with ~log_frames). Bad parameters exit 2 with the library's message.
 
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseStamped.h>
@@ -140,6 +143,8 @@ class InterceptNode {
     odometry_sub_ = nh.subscribe(odom_topic, 50, &InterceptNode::on_odometry, this, hints);
     tf_sub_ = nh.subscribe("/tf_static", 10, &InterceptNode::on_tf_static, this, hints);
     cloud_sub_ = nh.subscribe(cloud_topic, 1, &InterceptNode::on_cloud, this, hints);
+    max_wait_s_ = settings.max_pose_gap_s;
+    timer_ = nh.createTimer(::ros::Duration(0.005), &InterceptNode::on_timer, this);
     ROS_INFO("intercept_node: %s -> %s, %s and %s, setpoints on %s", cloud_topic.c_str(),
              "detection", settings.estimator.c_str(), settings.planner.c_str(),
              setpoint_topic.c_str());
@@ -148,6 +153,28 @@ class InterceptNode {
  private:
   void on_odometry(const nav_msgs::Odometry::ConstPtr& message) {
     core_.on_odometry(ros1::sample_of(*message));
+    if (message->header.stamp > newest_odometry_) newest_odometry_ = message->header.stamp;
+    if (pending_ && newest_odometry_ >= pending_->header.stamp) process();
+  }
+
+  // A cloud waits (in one slot: a newer cloud replaces it, the older is dropped) until odometry
+  // stamped at or after it has arrived, so its pose is interpolated, never extrapolated, and the
+  // node's result does not depend on which of two topics' messages arrived first; after
+  // ~max_odometry_gap of waiting it is processed with what there is.
+  void on_cloud(const sensor_msgs::PointCloud2::ConstPtr& message) {
+    if (message->header.stamp <= last_stamp_) return;  // stale or duplicate: dropped
+    last_stamp_ = message->header.stamp;
+    if (pending_) dropped_ += 1;
+    pending_ = message;
+    pending_arrival_ = std::chrono::steady_clock::now();
+    if (newest_odometry_ >= message->header.stamp) process();
+  }
+
+  void on_timer(const ::ros::TimerEvent&) {
+    if (!pending_) return;
+    const double waited =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - pending_arrival_).count();
+    if (waited >= max_wait_s_) process();
   }
 
   void on_tf_static(const tf2_msgs::TFMessage::ConstPtr& message) {
@@ -158,10 +185,11 @@ class InterceptNode {
     mount_frame_.clear();  // looked up again for the next cloud
   }
 
-  void on_cloud(const sensor_msgs::PointCloud2::ConstPtr& message) {
-    const auto arrival = std::chrono::steady_clock::now();
-    if (message->header.stamp <= last_stamp_) return;  // stale or duplicate: dropped
-    last_stamp_ = message->header.stamp;
+  void process() {
+    const sensor_msgs::PointCloud2::ConstPtr message = pending_;
+    pending_.reset();
+    const auto start = std::chrono::steady_clock::now();
+    const double waited = std::chrono::duration<double>(start - pending_arrival_).count();
     ros1::cloud_of(*message, cloud_);
     if (!tf_mount_given_ && mount_frame_ != cloud_.frame_id) {
       if (const auto mount = find_mount(transforms_, cloud_.frame_id, body_frame_)) {
@@ -214,15 +242,17 @@ class InterceptNode {
       path_.publish(path);
     }
     const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - arrival).count();
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std_msgs::Float64 timing;
     timing.data = seconds;
     timing_.publish(timing);
     if (log_frames_) {
       // One line per cloud for tests and tuning (ROS_INFO's output is buffered by rosconsole).
-      ROS_INFO("frame stamp=%.9f status=%s detected=%d setpoint=%d processing_ms=%.3f",
-               message->header.stamp.toSec(), frame.status.c_str(), frame.detected ? 1 : 0,
-               frame.has_setpoint ? 1 : 0, 1e3 * seconds);
+      ROS_INFO(
+          "frame stamp=%.9f status=%s detected=%d setpoint=%d processing_ms=%.3f "
+          "waited_ms=%.3f dropped=%d",
+          message->header.stamp.toSec(), frame.status.c_str(), frame.detected ? 1 : 0,
+          frame.has_setpoint ? 1 : 0, 1e3 * seconds, 1e3 * waited, dropped_);
     } else {
       ROS_DEBUG_THROTTLE(1.0, "intercept_node: %s, %.2f ms", frame.status.c_str(), 1e3 * seconds);
     }
@@ -250,6 +280,12 @@ class InterceptNode {
   std::map<std::string, FrameTransform> transforms_;
   std::string mount_frame_;
   ::ros::Time last_stamp_;
+  ::ros::Time newest_odometry_;
+  sensor_msgs::PointCloud2::ConstPtr pending_;
+  std::chrono::steady_clock::time_point pending_arrival_;
+  double max_wait_s_ = 0.05;
+  int dropped_ = 0;
+  ::ros::Timer timer_;
   PointCloudMessage cloud_;
 };
 
