@@ -119,8 +119,9 @@ target_link_libraries(intercept_node PRIVATE intercept::ros ${roscpp_LIBRARIES})
 intercept_target_warnings(intercept_node)
 install(TARGETS intercept_node RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # As a ROS package for roslaunch (ROS_PACKAGE_PATH=<prefix>/share): share/intercept_ros/ with
-# package.xml and the launch file, the node also in lib/intercept_ros/ (where rospack looks).
-install(TARGETS intercept_node RUNTIME DESTINATION lib/intercept_ros)
+# package.xml, the launch file and a copy of the node (roslaunch looks for a node's executable
+# inside its package's directory; catkin's lib/<package> needs a catkin workspace).
+install(TARGETS intercept_node RUNTIME DESTINATION ${CMAKE_INSTALL_DATADIR}/intercept_ros)
 install(FILES package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/intercept_ros)
 install(DIRECTORY launch DESTINATION ${CMAKE_INSTALL_DATADIR}/intercept_ros)
 

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
-<!-- So that roslaunch finds intercept_node and the launch file once installed
-     (cmake --install: share/intercept_ros/, lib/intercept_ros/intercept_node). Built with CMake,
+<!-- So that roslaunch finds intercept_node and the launch file once installed with CMake's
+     install step (share/intercept_ros/, lib/intercept_ros/intercept_node). Built with CMake,
      not catkin. -->
 <package format="2">
   <name>intercept_ros</name>

@@ -1,7 +1,5 @@
-<!-- intercept_node between a depth camera driver and MAVROS (ROS 1; README.md, "On a vehicle").
-     Not tested here against PX4 SITL or a vehicle.
-       cmake --install build --prefix ~/intercept-install
-       export ROS_PACKAGE_PATH=~/intercept-install/share:$ROS_PACKAGE_PATH
+<!-- intercept_node between a depth camera driver and MAVROS (ROS 1; README.md, "On a vehicle",
+     has the install step and the commands). Not tested here against PX4 SITL or a vehicle.
        roslaunch intercept_ros intercept.launch extrinsics:=0.1,0,0,-0.5,0.5,-0.5,0.5
 -->
 <launch>

@@ -64,7 +64,12 @@ double median(std::vector<double> v) {
 }
 
 TEST(BagRoundTrip, ScenarioDSeed3BagGivesTheEpisodesDetections) {
+  struct RemoveAtExit {
+    std::string path;
+    ~RemoveAtExit() { fs::remove_all(path); }
+  };
   const std::string dir = testing::make_temp_dir("intercept_bag_round_trip");
+  const RemoveAtExit cleanup{dir};  // also when an assertion returns early
   const std::string bag = dir + "/d3.bag";
   // GIVEN the episode written as a bag, with its own log
   const auto scenario =
@@ -110,7 +115,6 @@ TEST(BagRoundTrip, ScenarioDSeed3BagGivesTheEpisodesDetections) {
       "median error to truth %.6f m (bag) vs %.6f m (episode)\n",
       track.size(), worst, track_error.size(), track_median, episode_median);
   EXPECT_NEAR(track_median, episode_median, 1e-6);
-  fs::remove_all(dir);
 }
 
 }  // namespace

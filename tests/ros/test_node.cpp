@@ -175,7 +175,12 @@ struct Collected final : ros::BagHandler {
 };
 
 TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
+  struct RemoveAtExit {
+    std::string path;
+    ~RemoveAtExit() { fs::remove_all(path); }
+  };
   const std::string dir = testing::make_temp_dir("intercept_node_test");
+  const RemoveAtExit cleanup{dir};  // also when an assertion returns early
   const std::string sim_bag = dir + "/d3.bag";
   const auto scenario = testing::run_command(
       INTERCEPT_CLI,
@@ -271,7 +276,6 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
   // process took 1.8-3.5 ms): only a gross regression bound is checked here (a blocking call, a
   // per-frame allocation storm); the numbers are printed above.
   EXPECT_LE(sorted[sorted.size() / 2], 25.0) << "median processing time per cloud [ms]";
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -9,8 +9,9 @@
 // they come from a live node or a bag read offline.
 //
 // Frames: world ENU (z up, MAVROS's local frame), body FLU, camera optical. Units SI.
-// The per-frame path (on_odometry, on_cloud) never throws; once its buffers have grown to the
-// largest cloud it does not allocate, apart from what the estimator and planner do.
+// The per-frame path (on_odometry, on_cloud) never throws; its cloud and path buffers are reused
+// (grown to the largest cloud once), but the estimate it returns is a copy (Estimate's
+// covariance is a dynamic matrix: one small allocation per frame).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
