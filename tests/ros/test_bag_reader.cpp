@@ -110,7 +110,7 @@ TEST_F(BagReader, EveryInViewBallIsDetectedWithinItsReportedSigma) {
 TEST_F(BagReader, TheCommandLineWritesTheTrackAndSummarises) {
   BagCase c;
   c.name = "cli";
-  c.compression = BagCompression::kBz2;
+  c.compression = BagCompression::kLz4;  // bz2 (slow on organised clouds) is covered above
   const std::string bag = path("cli.bag");
   testing::write_fixture_bag(bag, c);
   const std::string config = path("detector.json");
