@@ -1,6 +1,7 @@
 #include "intercept/ros/point_cloud.hpp"
 
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 #include "intercept/prediction/error.hpp"
@@ -128,6 +129,26 @@ DecodeStatus decode_cloud(const PointCloudMessage& message, const CloudLayout& l
   if (height > 0 && width > 0 && message.data == nullptr) return DecodeStatus::kTruncated;
   out.resize(static_cast<std::size_t>(width), static_cast<std::size_t>(height));
   detection::ColoredPoint* point = out.points.data();
+  static_assert(
+      offsetof(detection::ColoredPoint, y) == 4 && offsetof(detection::ColoredPoint, z) == 8 &&
+          offsetof(detection::ColoredPoint, g) == offsetof(detection::ColoredPoint, b) + 1 &&
+          offsetof(detection::ColoredPoint, r) == offsetof(detection::ColoredPoint, b) + 2 &&
+          offsetof(detection::ColoredPoint, a) == offsetof(detection::ColoredPoint, b) + 3,
+      "ColoredPoint: x, y, z and b, g, r, a contiguous");
+  if (layout.y == layout.x + 4 && layout.z == layout.x + 8) {  // the usual x, y, z block
+    for (std::uint64_t row = 0; row < height; ++row) {
+      const std::uint8_t* p = message.data + row * row_step;
+      for (std::uint64_t column = 0; column < width; ++column, p += message.point_step, ++point) {
+        auto* bytes = reinterpret_cast<unsigned char*>(point);  // ColoredPoint is standard-layout
+        std::memcpy(bytes + offsetof(detection::ColoredPoint, x), p + layout.x, 12);
+        point->w_pad = 1.0f;
+        std::memcpy(bytes + offsetof(detection::ColoredPoint, b), p + layout.color,
+                    4);  // little-endian 0xAARRGGBB: b, g, r, a
+        if (!layout.rgba) point->a = 255;
+      }
+    }
+    return DecodeStatus::kOk;
+  }
   for (std::uint64_t row = 0; row < height; ++row) {
     const std::uint8_t* p = message.data + row * row_step;
     for (std::uint64_t column = 0; column < width; ++column, p += message.point_step, ++point) {
