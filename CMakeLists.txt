@@ -18,6 +18,9 @@ option(INTERCEPT_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang
 set(INTERCEPT_WITH_PYTHON "AUTO" CACHE STRING
     "The Python package (python/): AUTO builds it when Debian's pybind11 and /usr/bin/python3 are found, ON requires them, OFF skips it (needs INTERCEPT_BUILD_TOOLS)")
 set_property(CACHE INTERCEPT_WITH_PYTHON PROPERTY STRINGS AUTO ON OFF)
+set(INTERCEPT_WITH_ROS AUTO CACHE STRING
+    "The ROS 1 module ros/ (bags, intercept_node): AUTO (when Debian's ROS packages are found), ON, OFF")
+set_property(CACHE INTERCEPT_WITH_ROS PROPERTY STRINGS AUTO ON OFF)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -34,6 +37,7 @@ add_subdirectory(prediction)
 add_subdirectory(estimation)  # and estimation/detection
 add_subdirectory(planning)
 add_subdirectory(sim)
+add_subdirectory(ros)  # optional: sets INTERCEPT_HAS_ROS
 set(INTERCEPT_HAS_ESTIMATION ON)
 set(INTERCEPT_HAS_DETECTION ON)
 

@@ -12,6 +12,9 @@ packages=(
   clang-14 libclang-rt-14-dev llvm-14 python3  # scripts/sanitize.sh, scripts/fuzz.sh
   jupyter-nbconvert python3-ipykernel python3-matplotlib python3-numpy python3-pandas  # notebooks
   pybind11-dev python3-dev python3-pytest python3-distributed  # python/ and tests/python
+  # the optional ROS 1 module ros/ (INTERCEPT_WITH_ROS): bags, intercept_node, roscore for its test
+  librosbag-dev libroscpp-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
+  libtf2-msgs-dev ros-core python3-rosbag
 )
 
 missing=()
