@@ -39,7 +39,7 @@ start=$(date +%s)
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
   "-DINTERCEPT_SANITIZE=address;undefined" -DINTERCEPT_BUILD_FUZZERS=ON -DINTERCEPT_BUILD_BENCH=OFF \
-  -DINTERCEPT_WITH_PYTHON=OFF
+  -DINTERCEPT_WITH_PYTHON=OFF \
   -DINTERCEPT_WITH_ROS=OFF
 cmake --build "$build" -j"$(nproc)"
 echo "sanitize: build took $(( $(date +%s) - start )) s"
