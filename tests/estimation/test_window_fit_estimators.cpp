@@ -204,6 +204,19 @@ TEST(CeresDrag, SlidingWindowEqualsABatchFitOfTheLastFrames) {
   EXPECT_GT(estimate->covariance(6, 6), 2.0 * whole_estimate->covariance(6, 6));
 }
 
+// ceres-drag under configs a and b, run over `measurements`, fitted the same
+// window: the same position and the same variance of k.
+void expect_same_ceres_drag_window(const EstimatorConfig& a, const EstimatorConfig& b,
+                                   std::span<const Measurement> measurements) {
+  const auto estimator_a = make_estimator("ceres-drag", a);
+  const auto estimator_b = make_estimator("ceres-drag", b);
+  const std::optional<Estimate> ea = run(*estimator_a, measurements);
+  const std::optional<Estimate> eb = run(*estimator_b, measurements);
+  ASSERT_TRUE(ea && eb);
+  EXPECT_VEC_NEAR(ea->p_world, eb->p_world, 1e-7);
+  EXPECT_NEAR(ea->covariance(6, 6), eb->covariance(6, 6), 1e-3 * eb->covariance(6, 6));
+}
+
 TEST(CeresDrag, ItsShortDefaultWindowHoldsAtLeastTenSamplesAtLowRates) {
   // GIVEN a 30 Hz track, where the default drag_window_s (0.065 s) spans 2 samples,
   // and the same estimator told to keep exactly the newest 10 frames
@@ -213,14 +226,8 @@ TEST(CeresDrag, ItsShortDefaultWindowHoldsAtLeastTenSamplesAtLowRates) {
   EstimatorConfig by_frames = whole_flight_config();
   by_frames.window_fit.max_frames = 10;
   // WHEN both run over it
-  const auto a = make_estimator("ceres-drag");
-  const auto b = make_estimator("ceres-drag", by_frames);
-  const std::optional<Estimate> ea = run(*a, track.measurements);
-  const std::optional<Estimate> eb = run(*b, track.measurements);
   // THEN the default fitted those 10 frames (drag_window_min_samples)
-  ASSERT_TRUE(ea && eb);
-  EXPECT_VEC_NEAR(ea->p_world, eb->p_world, 1e-7);
-  EXPECT_NEAR(ea->covariance(6, 6), eb->covariance(6, 6), 1e-3 * eb->covariance(6, 6));
+  expect_same_ceres_drag_window(EstimatorConfig{}, by_frames, track.measurements);
 }
 
 TEST(CeresDrag, WindowSecondsLimitsTheWindow) {
@@ -231,14 +238,8 @@ TEST(CeresDrag, WindowSecondsLimitsTheWindow) {
   by_frames.window_fit.max_frames = 21;
   const testing::SyntheticTrack track = testing::make_synthetic_track(brisk_throw(5, 0.25));
   // WHEN both run over the track
-  const auto a = make_estimator("ceres-drag", by_time);
-  const auto b = make_estimator("ceres-drag", by_frames);
-  const std::optional<Estimate> ea = run(*a, track.measurements);
-  const std::optional<Estimate> eb = run(*b, track.measurements);
   // THEN they fitted the same window
-  ASSERT_TRUE(ea && eb);
-  EXPECT_VEC_NEAR(ea->p_world, eb->p_world, 1e-7);
-  EXPECT_NEAR(ea->covariance(6, 6), eb->covariance(6, 6), 1e-3 * eb->covariance(6, 6));
+  expect_same_ceres_drag_window(by_time, by_frames, track.measurements);
 }
 
 // ---------------------------------------------------------------------------

@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -23,8 +22,6 @@
 
 namespace intercept {
 namespace {
-
-namespace fs = std::filesystem;
 
 testing::CommandResult intercept_cli(const std::vector<std::string>& args) {
   return testing::run_command(INTERCEPT_CLI, args);
@@ -64,12 +61,8 @@ double median(std::vector<double> v) {
 }
 
 TEST(BagRoundTrip, ScenarioDSeed3BagGivesTheEpisodesDetections) {
-  struct RemoveAtExit {
-    std::string path;
-    ~RemoveAtExit() { fs::remove_all(path); }
-  };
-  const std::string dir = testing::make_temp_dir("intercept_bag_round_trip");
-  const RemoveAtExit cleanup{dir};  // also when an assertion returns early
+  const testing::ScopedTempDir temp_dir("intercept_bag_round_trip");
+  const std::string& dir = temp_dir.path();
   const std::string bag = dir + "/d3.bag";
   // GIVEN the episode written as a bag, with its own log
   const auto scenario =

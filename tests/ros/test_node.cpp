@@ -24,7 +24,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -40,7 +39,6 @@
 namespace intercept {
 namespace {
 
-namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 int free_loopback_port() {
@@ -175,12 +173,8 @@ struct Collected final : ros::BagHandler {
 };
 
 TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
-  struct RemoveAtExit {
-    std::string path;
-    ~RemoveAtExit() { fs::remove_all(path); }
-  };
-  const std::string dir = testing::make_temp_dir("intercept_node_test");
-  const RemoveAtExit cleanup{dir};  // also when an assertion returns early
+  const testing::ScopedTempDir temp_dir("intercept_node_test");
+  const std::string& dir = temp_dir.path();
   const std::string sim_bag = dir + "/d3.bag";
   const auto scenario = testing::run_command(
       INTERCEPT_CLI,

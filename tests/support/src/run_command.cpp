@@ -35,6 +35,11 @@ std::string slurp(const std::filesystem::path& path) {
 
 }  // namespace
 
+ScopedTempDir::~ScopedTempDir() {
+  std::error_code ignored;
+  std::filesystem::remove_all(path_, ignored);
+}
+
 std::string make_temp_dir(const std::string& prefix) {
   std::random_device device;
   for (int attempt = 0; attempt < 100; ++attempt) {

@@ -24,4 +24,18 @@ void expect_usage_error(const std::string& program, const std::vector<std::strin
 /// A fresh empty directory under the system temp dir, for test files.
 std::string make_temp_dir(const std::string& prefix);
 
+/// make_temp_dir, removed with everything in it when the object goes (also
+/// when an assertion returns early).
+class ScopedTempDir {
+ public:
+  explicit ScopedTempDir(const std::string& prefix) : path_(make_temp_dir(prefix)) {}
+  ~ScopedTempDir();
+  ScopedTempDir(const ScopedTempDir&) = delete;
+  ScopedTempDir& operator=(const ScopedTempDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
 }  // namespace intercept::testing
