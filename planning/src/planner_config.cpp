@@ -19,6 +19,9 @@ void fail(const char* field, const char* rule, double value) {
 void PlannerConfig::validate() const {
   reach.validate();
   if (!(std::isfinite(margin_s) && margin_s >= 0.0)) fail("margin_s", "finite and >= 0", margin_s);
+  if (!(std::isfinite(catch_radius_m) && catch_radius_m > 0.0)) {
+    fail("catch_radius_m", "finite and > 0", catch_radius_m);
+  }
   if (!std::isfinite(min_height_m)) fail("min_height_m", "finite", min_height_m);
   if (!(std::isfinite(max_height_m) && max_height_m > min_height_m)) {
     fail("max_height_m", "finite and > min_height_m", max_height_m);

@@ -99,6 +99,14 @@ TEST(PlannerRegistry, ListsThePapersPlannersAndValidatesTheConfig) {
   PlannerConfig bad_plane;
   bad_plane.plane = PlaneConstraint{Eigen::Vector3d::Zero(), 1.0};
   EXPECT_THROW(make_planner("fastest", bad_plane), Error);
+  PlannerConfig bad_radius;
+  bad_radius.catch_radius_m = 0.0;
+  try {
+    make_planner("fastest", bad_radius);
+    FAIL() << "expected intercept::Error for catch_radius_m = 0";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("catch_radius_m"), std::string::npos) << e.what();
+  }
   PlannerConfig bad_threshold;
   bad_threshold.yaw_image_threshold = 1.5;
   EXPECT_THROW(make_planner("cat-mouse-yaw", bad_threshold), Error);

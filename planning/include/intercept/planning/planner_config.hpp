@@ -51,6 +51,10 @@ struct PlannerConfig {
   ReachabilityOptions reach;
   /// A predicted point is reachable if reach time <= (ball time - now) - margin_s [s].
   double margin_s = 0.1;
+  /// The ball counts as caught when its centre passes within this distance of the UAV's
+  /// centre [m] (the sim's EpisodeConfig::catch_radius_m, the seed paper's 0.2 m); planners
+  /// that weigh the chance of a catch (catch-probability) read it.
+  double catch_radius_m = 0.2;
   /// Candidate points and cat-mouse targets stay within [min, max] height (z) [m].
   double min_height_m = 0.5;
   double max_height_m = 10.0;
