@@ -68,6 +68,21 @@ void PlannerConfig::validate() const {
     fail("controller_z_p", "finite and >= 0", controller_z_p);
   }
   if (!(std::isfinite(commit_s) && commit_s >= 0.0)) fail("commit_s", "finite and >= 0", commit_s);
+  if (!(catch_hedge_probability >= 0.0 && catch_hedge_probability <= 1.0)) {
+    fail("catch_hedge_probability", "in [0, 1]", catch_hedge_probability);
+  }
+  if (!(catch_probability_tie >= 0.0 && catch_probability_tie < 1.0)) {
+    fail("catch_probability_tie", "in [0, 1)", catch_probability_tie);
+  }
+  if (!(std::isfinite(catch_flight_speed_m_s) && catch_flight_speed_m_s > 0.0)) {
+    fail("catch_flight_speed_m_s", "finite and > 0", catch_flight_speed_m_s);
+  }
+  if (!(std::isfinite(catch_hold_confirm_s) && catch_hold_confirm_s >= 0.0)) {
+    fail("catch_hold_confirm_s", "finite and >= 0", catch_hold_confirm_s);
+  }
+  if (!(std::isfinite(catch_flight_lost_s) && catch_flight_lost_s > 0.0)) {
+    fail("catch_flight_lost_s", "finite and > 0", catch_flight_lost_s);
+  }
   if (plane) {
     if (!plane->normal.allFinite() || !(plane->normal.norm() > 1e-9)) {
       fail("plane.normal", "finite and non-zero; its norm is", plane->normal.norm());

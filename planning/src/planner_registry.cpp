@@ -1,6 +1,7 @@
 #include <sstream>
 
 #include "intercept/planning/cat_mouse_planner.hpp"
+#include "intercept/planning/catch_probability_planner.hpp"
 #include "intercept/planning/hover_planner.hpp"
 #include "intercept/planning/planner.hpp"
 #include "intercept/planning/prediction_planner.hpp"
@@ -9,7 +10,7 @@
 namespace intercept::planning {
 
 std::vector<std::string> planner_names() {
-  return {"cat-mouse", "cat-mouse-yaw", "shortest", "fastest", "hover"};
+  return {"cat-mouse", "cat-mouse-yaw", "shortest", "fastest", "catch-probability", "hover"};
 }
 
 std::unique_ptr<Planner> make_planner(const std::string& name) {
@@ -25,6 +26,7 @@ std::unique_ptr<Planner> make_planner(const std::string& name, const PlannerConf
   if (name == "fastest") {
     return std::make_unique<PredictionPlanner>(PredictionPlanner::Mode::kFastest, config);
   }
+  if (name == "catch-probability") return std::make_unique<CatchProbabilityPlanner>(config);
   if (name == "hover") {
     config.validate();
     return std::make_unique<HoverPlanner>();

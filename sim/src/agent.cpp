@@ -230,7 +230,7 @@ AgentFrameReport Agent::on_frame(const CameraMessage& frame, const QuadrotorStat
     report.has_estimate = true;
     report.estimate_p_world = estimate->p_world;
     report.estimate_v_world = estimate->v_world;
-    if (config_.predict_covariance) {
+    if (config_.predict_covariance || planner_.uses_covariance()) {
       ball_state = estimate->to_ball_state();
     } else {  // the mean only: no covariance copied per frame just to be dropped
       ball_state.t_s = estimate->t_s;

@@ -62,11 +62,15 @@ class Planner {
   virtual void reset(const Setpoint& hold) = 0;
   /// The registry name, e.g. "hover".
   virtual std::string name() const = 0;
+  /// True if plan() reads the path's covariance (PredictedPath::covariance): callers then
+  /// predict with the estimate's covariance (Estimate::to_ball_state), which costs more.
+  virtual bool uses_covariance() const { return false; }
 };
 
 /// Throws intercept::Error for an unknown name, listing the known ones.
 /// Names: "cat-mouse", "cat-mouse-yaw" (CatMousePlanner), "shortest", "fastest"
-/// (PredictionPlanner), "hover" (HoverPlanner). Default PlannerConfig.
+/// (PredictionPlanner), "catch-probability" (CatchProbabilityPlanner), "hover"
+/// (HoverPlanner). Default PlannerConfig.
 std::unique_ptr<Planner> make_planner(const std::string& name);
 /// The same with a config; throws intercept::Error if it is invalid (PlannerConfig::validate).
 std::unique_ptr<Planner> make_planner(const std::string& name, const PlannerConfig& config);

@@ -108,6 +108,20 @@ struct PlannerConfig {
   /// shortest/fastest: with no reachable point, fly to the least-late one (the
   /// smallest reach time minus ball time) instead of holding. Off: hold (the brief's rule).
   bool best_effort_when_unreachable = false;
+  /// catch-probability (catch_probability_planner.hpp): below this best catch probability the
+  /// estimate counts as wide and the UAV hedges, in [0, 1] (0: never hedge).
+  double catch_hedge_probability = 0.5;
+  /// catch-probability: candidates within this of the best probability tie; the earliest wins,
+  /// in [0, 1).
+  double catch_probability_tie = 0.02;
+  /// catch-probability: a flight begins when the detections move faster than this [m/s]
+  /// (a held or carried ball in scenarios A-C moves at 0-1.2 m/s, a throw at 5-15 m/s).
+  double catch_flight_speed_m_s = 2.5;
+  /// catch-probability: a ball seen slower than catch_flight_speed_m_s for this long is held
+  /// or carried, and the planner follows it as cat-mouse-yaw [s].
+  double catch_hold_confirm_s = 0.3;
+  /// catch-probability: a flight ends after this long without a detection [s].
+  double catch_flight_lost_s = 0.5;
 
   /// Throws intercept::Error naming the first invalid field and its value.
   void validate() const;

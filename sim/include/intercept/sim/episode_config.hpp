@@ -92,8 +92,9 @@ struct EpisodeConfig {
   /// takes ~90 us, too slow to replan at 30 Hz inside a fast Monte Carlo).
   prediction::PredictorOptions predictor = default_predictor_options();
 
-  /// Propagate the estimate's covariance along the predicted path. The planners use only the
-  /// mean, and propagation costs ~1 us per step, 5x the prediction itself: off by default.
+  /// Propagate the estimate's covariance along the predicted path. Propagation costs ~1 us per
+  /// step, 5x the prediction itself: off by default, and on regardless of this flag for a
+  /// planner that reads it (Planner::uses_covariance(): catch-probability).
   bool predict_covariance = false;
 
   /// Keep the per-frame log (EpisodeResult::log); off for campaigns that need only summaries.
