@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "intercept/prediction/error.hpp"
@@ -55,6 +56,23 @@ struct StepInterpolant {
     return (d0 * p0 + d1 * h * v0 + d2 * h * h * a0 + d3 * h * h * a1 + d4 * h * v1 + d5 * p1) / h;
   }
 };
+
+// P <- Phi P Phi^T with Phi = I - f n_x^T / r, f = [v; a; 0], n_x = [n; 0], r = n . v: with
+// u = P n_x and sigma = n_x^T P n_x, P - (f u^T + u f^T) / r + f f^T sigma / r^2 (symmetric).
+template <typename Matrix>
+void project_onto_plane(Matrix& P, const Eigen::Vector3d& v, const Eigen::Vector3d& a,
+                        const Eigen::Vector3d& normal) {
+  const double r = normal.dot(v);
+  if (!(std::abs(r) > 0.0) || !std::isfinite(r) || !a.allFinite()) return;
+  const auto n = P.rows();
+  CovarianceMatrix f = CovarianceMatrix::Zero(n, 1);
+  f.col(0).template head<3>() = v;
+  f.col(0).template segment<3>(3) = a;
+  const CovarianceMatrix u = P.leftCols(3) * normal;
+  const double sigma = normal.dot(u.col(0).template head<3>());
+  const CovarianceMatrix fu = f * u.transpose();
+  P = P - (fu + fu.transpose()) / r + (f * f.transpose()) * (sigma / (r * r));
+}
 
 // Root in s of n . p(s) - d on [s0, s1], given opposite signs (or a zero) at the
 // ends: Newton steps kept inside a shrinking bracket, bisection as fallback.
@@ -242,7 +260,13 @@ template <typename Accel>
   if (!horizon_rule) {
     const double g0 = plane_value(stop, p);
     if (ground_rule) {
-      if (g0 <= 0.0 && stop.normal.dot(v) <= 0.0) return finish(StopReason::kCrossing);
+      if (g0 <= 0.0 && stop.normal.dot(v) <= 0.0) {
+        if (with_covariance) {  // landed at t0: the crossing state is the initial one
+          project_onto_plane(covariance, v, a, stop.normal);
+          path.covariance.back() = covariance.topLeftCorner<6, 6>();
+        }
+        return finish(StopReason::kCrossing);
+      }
       side = g0 > 0.0 ? 1.0 : 0.0;
     } else {
       side = g0 > 0.0 ? 1.0 : (g0 < 0.0 ? -1.0 : 0.0);
@@ -345,10 +369,15 @@ template <typename Accel>
       }
       if (s_hi > 0.0) {
         const double s = crossing_fraction(interpolant, stop, s_lo, g_lo, s_hi, g_hi);
-        if (with_covariance) propagate(p, v, s * step);
-        path.points.push_back(
-            {state.t_s + elapsed + s * step, interpolant.position(s), interpolant.velocity(s)});
-        if (with_covariance) record_covariance();
+        const PathPoint crossing{state.t_s + elapsed + s * step, interpolant.position(s),
+                                 interpolant.velocity(s)};
+        path.points.push_back(crossing);
+        if (with_covariance) {
+          // At the nominal crossing time, then onto the plane (the crossing time's spread).
+          propagate(p, v, s * step);
+          project_onto_plane(covariance, crossing.v_world, accel(crossing.v_world), stop.normal);
+          record_covariance();
+        }
         path.steps += 1;
         return finish(StopReason::kCrossing);
       }
@@ -370,6 +399,24 @@ template <typename Accel>
 }
 
 }  // namespace
+
+// --- Plane projection ---------------------------------------------------------------------
+Eigen::Matrix<double, 6, 6> project_covariance_onto_plane(const Eigen::Matrix<double, 6, 6>& P,
+                                                          const Eigen::Vector3d& v_world,
+                                                          const Eigen::Vector3d& a_world,
+                                                          const Eigen::Vector3d& normal) {
+  if (!P.allFinite() || !v_world.allFinite() || !normal.allFinite()) return P;
+  CovarianceMatrix projected = P;
+  project_onto_plane(projected, v_world, a_world, normal);
+  return projected;
+}
+
+double crossing_time_variance(const Eigen::Matrix<double, 6, 6>& P, const Eigen::Vector3d& v_world,
+                              const Eigen::Vector3d& normal) {
+  const double r = normal.dot(v_world);
+  if (!(std::abs(r) > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  return normal.dot(P.topLeftCorner<3, 3>() * normal) / (r * r);
+}
 
 // --- StopRule, options, names ------------------------------------------------
 StopRule StopRule::horizon(double seconds) {

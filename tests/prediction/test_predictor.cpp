@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <functional>
+#include <iostream>
 #include <limits>
 #include <random>
 #include <string>
@@ -263,15 +264,88 @@ TEST(Covariance, MatchesMonteCarloAfterHalfASecond) {
   }
 }
 
-TEST(Covariance, AtACrossingIsPropagatedToTheCrossingTime) {
+TEST(Covariance, AtACrossingIsProjectedOntoThePlane) {
   BallState state = throw_state();
   state.covariance = Eigen::MatrixXd::Identity(6, 6) * 1e-4;
   const PredictedPath path = make(IntegratorKind::kRk4, 1e-2, StopRule::ground()).predict(state);
-  // The same time by a horizon rule gives the same covariance.
+  ASSERT_EQ(path.stop_reason, StopReason::kCrossing);
+  // GIVEN the covariance at the nominal crossing time (a horizon rule to the same time)
   const double horizon = path.final().t_s - state.t_s;
   const PredictedPath same =
       make(IntegratorKind::kRk4, 1e-2, StopRule::horizon(horizon)).predict(state);
-  EXPECT_LT((path.covariance.back() - same.covariance.back()).cwiseAbs().maxCoeff(), 1e-9);
+  const Eigen::Matrix<double, 6, 6> at_time = same.covariance.back();
+  // THEN the crossing's covariance is its projection onto the ground plane
+  const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d v = path.final().v_world;
+  const Eigen::Vector3d a = FlightModel().acceleration(v, state.spin_world);
+  Eigen::Matrix<double, 6, 6> phi = Eigen::Matrix<double, 6, 6>::Identity();
+  Eigen::Matrix<double, 6, 1> f;
+  f << v, a;
+  phi.leftCols<3>() -= f * n.transpose() / n.dot(v);
+  const Eigen::Matrix<double, 6, 6> expected = phi * at_time * phi.transpose();
+  EXPECT_LT((path.covariance.back() - expected).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((project_covariance_onto_plane(at_time, v, a, n) - expected).cwiseAbs().maxCoeff(),
+            1e-15);
+  EXPECT_LT((path.final_covariance - expected).cwiseAbs().maxCoeff(), 1e-9);
+  // AND has no spread across the plane, more along it than at the nominal time
+  EXPECT_LT(std::abs(path.covariance.back()(2, 2)), 1e-15);
+  EXPECT_GT(path.covariance.back()(0, 0), at_time(0, 0));
+  const double sigma_t = std::sqrt(crossing_time_variance(at_time, v, n));
+  EXPECT_NEAR(sigma_t, std::sqrt(at_time(2, 2)) / std::abs(v.z()), 1e-12);
+}
+
+TEST(Covariance, AtACrossingMatchesMonteCarloCrossings) {
+  // GIVEN a throw with 2 cm / 0.2 m/s sigmas, predicted to a tilted plane
+  const Predictor predictor = make(IntegratorKind::kRk4, 1e-3, StopRule::plane({1, 0.3, 0}, 4.0));
+  BallState state = throw_state();
+  state.covariance = Eigen::MatrixXd::Zero(6, 6);
+  state.covariance.diagonal() << 4e-4, 4e-4, 4e-4, 0.04, 0.04, 0.04;
+  const PredictedPath path = predictor.predict(state);
+  ASSERT_EQ(path.stop_reason, StopReason::kCrossing);
+  // WHEN 4000 perturbed states are flown to their own crossings
+  const Eigen::MatrixXd L = state.covariance.llt().matrixL();
+  std::mt19937 rng(4);
+  std::normal_distribution<double> normal;
+  constexpr int kRuns = 4000;
+  Eigen::MatrixXd samples(6, kRuns);
+  PredictedPath sample_path;
+  for (int r = 0; r < kRuns; ++r) {
+    Eigen::VectorXd z(6);
+    for (int i = 0; i < 6; ++i) z[i] = normal(rng);
+    const Eigen::VectorXd dx = L * z;
+    BallState s = state;
+    s.covariance.resize(0, 0);
+    s.p_world += dx.head<3>();
+    s.v_world += dx.tail<3>();
+    ASSERT_EQ(predictor.predict(s, sample_path), PredictStatus::kOk);
+    samples.col(r) << sample_path.final().p_world, sample_path.final().v_world;
+  }
+  const Eigen::VectorXd mu = samples.rowwise().mean();
+  const Eigen::MatrixXd centered = samples.colwise() - mu;
+  const Eigen::MatrixXd sampled = centered * centered.transpose() / (kRuns - 1);
+  // THEN the projected covariance matches theirs (position and velocity traces within 8%)
+  const Eigen::Matrix<double, 6, 6>& projected = path.covariance.back();
+  const double position_ratio =
+      projected.topLeftCorner(3, 3).trace() / sampled.topLeftCorner(3, 3).trace();
+  const double velocity_ratio =
+      projected.bottomRightCorner(3, 3).trace() / sampled.bottomRightCorner(3, 3).trace();
+  const Eigen::Matrix3d unprojected =
+      path.covariance.size() > 1
+          ? Eigen::Matrix3d(Predictor(predictor.model(),
+                                      [&] {
+                                        PredictorOptions o = predictor.options();
+                                        o.stop = StopRule::horizon(path.final().t_s - state.t_s);
+                                        return o;
+                                      }())
+                                .predict(state)
+                                .covariance.back()
+                                .topLeftCorner(3, 3))
+          : Eigen::Matrix3d::Zero();
+  std::cout << "[ measured ] crossing position trace ratio to MC: projected " << position_ratio
+            << ", at the nominal time " << unprojected.trace() / sampled.topLeftCorner(3, 3).trace()
+            << "; velocity " << velocity_ratio << "\n";
+  EXPECT_NEAR(position_ratio, 1.0, 0.08);
+  EXPECT_NEAR(velocity_ratio, 1.0, 0.08);
 }
 
 TEST(BadInput, NonFiniteStatesAndBadCovariancesAreRefusedWithAStatus) {

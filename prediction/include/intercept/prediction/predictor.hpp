@@ -10,6 +10,15 @@
 // step P <- F P F^T with F = d x_next / d x of that very step (automatic
 // differentiation of the integrator), no process noise.
 //
+// At a crossing (StopReason::kCrossing) the covariance is that of the crossing state, not of the
+// state at the nominal crossing time: the crossing time t* is itself a function of the state
+// (n . p(t*) = d), so to first order
+//   delta t* = -n . delta p / (n . v),   delta x(t*) = Phi delta x,
+//   Phi = I - f(x) n_x^T / (n . v),  f = dx/dt = [v; a; 0 (k, w)],  n_x = [n; 0],
+// and P <- Phi P Phi^T (project_covariance_onto_plane below). The projected covariance has
+// n^T P_pp n = 0: the position spread lies in the plane, the along-path spread moves into the
+// velocity block and the crossing time (crossing_time_variance).
+//
 // Stop rules: a horizon (t_end = t0 + horizon), the ground (z = h, crossed
 // downwards; a ball starting on or below it and not rising has landed at t0)
 // or an arbitrary plane n . p = d (crossed from the side the ball starts on;
@@ -90,9 +99,11 @@ struct PredictedPath {
   /// points.front() is the initial state; points.back() the final one (the
   /// exact crossing for a plane or ground rule).
   std::vector<PathPoint> points;
-  /// Empty without an input covariance; else the 6x6 (p, v) block per point.
+  /// Empty without an input covariance; else the 6x6 (p, v) block per point. At a crossing the
+  /// last one is projected onto the stop plane (see the header's comment).
   std::vector<Eigen::Matrix<double, 6, 6>> covariance;
-  /// Full propagated covariance (input layout) at the final point.
+  /// Full propagated covariance (input layout) at the final point; projected onto the stop plane
+  /// at a crossing, as covariance.back().
   Eigen::MatrixXd final_covariance;
   StopReason stop_reason = StopReason::kHorizon;
   /// Number of integration steps taken (accepted steps for rk45).
@@ -107,6 +118,22 @@ struct PredictedPath {
   PathPoint at(double t_s) const;
   void clear();
 };
+
+/// The covariance P of a (p, v) state at a path point, projected onto the plane through that
+/// point with normal `normal` (any length): Phi P Phi^T with Phi = I - f n_x^T / (n . v),
+/// f = [v; a], n_x = [n; 0] (the header's comment). For a planner: the spread of where and with
+/// what velocity the ball crosses a plane (a catch plane, the ground). v_world [m/s], a_world
+/// [m/s^2] the path's velocity and acceleration there. Returns P unchanged when n . v = 0 (the
+/// path grazes the plane: the crossing time is not differentiable) or anything is not finite.
+Eigen::Matrix<double, 6, 6> project_covariance_onto_plane(const Eigen::Matrix<double, 6, 6>& P,
+                                                          const Eigen::Vector3d& v_world,
+                                                          const Eigen::Vector3d& a_world,
+                                                          const Eigen::Vector3d& normal);
+/// Variance [s^2] of the time at which the state with (p, v) covariance P (taken at the path
+/// point, before projection) crosses the plane through it: n^T P_pp n / (n . v)^2. NaN when
+/// n . v = 0.
+double crossing_time_variance(const Eigen::Matrix<double, 6, 6>& P, const Eigen::Vector3d& v_world,
+                              const Eigen::Vector3d& normal);
 
 class Predictor {
  public:
