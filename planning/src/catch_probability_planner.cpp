@@ -12,8 +12,10 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kSlackBisections = 8;
+// A near-best candidate this close to the current target keeps it [m].
+constexpr double kKeepTargetM = 0.3;
 // Below this the best candidate is as good as unreachable: the last target is kept.
-constexpr double kNegligibleProbability = 1e-3;
+constexpr double kNegligibleProbability = 0.05;
 constexpr int kCrossingBisections = 30;
 // A sample this close to the plane constraint counts as on it [m].
 constexpr double kOnPlaneM = 1e-6;
@@ -312,14 +314,17 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
   double nearest_t = target_t_s_;
   // P_i of a candidate point p at time t crossing the plane normal to m (unit).
   const auto probability_of = [&](double t, const Eigen::Vector3d& p, const Eigen::Vector3d& v,
-                                  const Eigen::Vector3d& m, double& spread) {
+                                  const Eigen::Vector3d& m, double& spread, double& slack) {
+    slack = -1.0;
     const Crossing crossing = crossing_of(position_covariance_at(*path, t), v, m);
     spread = std::sqrt(std::max(0.0, crossing.covariance.trace()));
-    const double tau = t - now - config_.margin_s - 2.0 * std::sqrt(crossing.time_variance);
+    const double tau =
+        t - now - config_.margin_s - config_.catch_time_sigmas * std::sqrt(crossing.time_variance);
     if (!(tau > 0.0) || !reach_.can_reach(p0, v0, p, tau)) {
+      if (!config_.catch_offset_candidates) return 0.0;
       // Unreachable mean: the reachable point q nearest to p on the way from the UAV (bisection
       // on the segment), and the chance that the ball comes within r of q instead.
-      if (!(tau > 0.0) || !reach_.can_reach(p0, v0, p0, tau)) return 0.0;
+      if (!reach_.can_reach(p0, v0, p0, tau)) return 0.0;
       double lo = 0.0, hi = 1.0;
       for (int k = 0; k < kSlackBisections; ++k) {
         const double mid = 0.5 * (lo + hi);
@@ -333,7 +338,7 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
     const Eigen::Vector3d away = crossing.basis.transpose() * (crossing.basis * (p - p0));
     const Eigen::Vector3d u = away.norm() > 1e-6 ? Eigen::Vector3d(away.normalized())
                                                  : Eigen::Vector3d(crossing.basis.row(0));
-    const double s_max = 3.0 * std::sqrt(std::max(0.0, crossing.covariance.trace()));
+    const double s_max = r + 3.0 * spread;
     double lo = 0.0, hi = s_max;
     if (s_max > 0.0 && reach_.can_reach(p0, v0, p + s_max * u, tau)) {
       lo = s_max;
@@ -343,9 +348,11 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
         (reach_.can_reach(p0, v0, p + mid * u, tau) ? lo : hi) = mid;
       }
     }
+    slack = lo;
     return disc_probability(crossing.covariance, r + lo);
   };
-  const auto add = [&](double t, const Eigen::Vector3d& p, double probability, double spread) {
+  const auto add = [&](double t, const Eigen::Vector3d& p, double probability, double spread,
+                       double slack) {
     if (committed) {
       const double d2 = (p - target_).squaredNorm();
       if (d2 < nearest_d2) {
@@ -354,7 +361,7 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
         nearest_t = t;
       }
     }
-    candidates_[count++] = Candidate{t, p, probability, spread};
+    candidates_[count++] = Candidate{t, p, probability, spread, slack};
     if (probability > best_probability) {
       best_probability = probability;
       best_spread = spread;
@@ -372,9 +379,10 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
         const double speed = point.v_world.norm();
         const Eigen::Vector3d m =
             speed > 1e-6 ? Eigen::Vector3d(point.v_world / speed) : Eigen::Vector3d::UnitZ();
-        double spread = 0.0;
-        const double probability = probability_of(t, point.p_world, point.v_world, m, spread);
-        add(t, point.p_world, probability, spread);
+        double spread = 0.0, slack = 0.0;
+        const double probability =
+            probability_of(t, point.p_world, point.v_world, m, spread, slack);
+        add(t, point.p_world, probability, spread, slack);
       }
     } else if (point.p_world.allFinite()) {
       // Only the path's crossings of the constraint plane are candidates (as fastest's).
@@ -404,9 +412,10 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
         const prediction::PathPoint at = path->at(t_cross);
         const Eigen::Vector3d p = project(at.p_world);
         if (usable(p) && at.v_world.allFinite()) {
-          double spread = 0.0;
-          const double probability = probability_of(t_cross, p, at.v_world, plane_normal_, spread);
-          add(t_cross, p, probability, spread);
+          double spread = 0.0, slack = 0.0;
+          const double probability =
+              probability_of(t_cross, p, at.v_world, plane_normal_, spread, slack);
+          add(t_cross, p, probability, spread, slack);
         }
       }
     }
@@ -422,13 +431,27 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
     debug_.target_t_s = nearest_t;
   } else if (best_probability > kNegligibleProbability &&
              (best_probability >= config_.catch_hedge_probability || best_spread <= r)) {
+    // Among the near-best: the one at the current target (within kKeepTargetM: no jumping
+    // between equally good points), else the earliest whose mean is reachable, else the earliest.
+    const Candidate* kept = nullptr;
+    const Candidate* earliest_reachable = nullptr;
+    const Candidate* earliest = nullptr;
+    double kept_d2 = kKeepTargetM * kKeepTargetM;
     for (std::size_t k = 0; k < count; ++k) {
-      if (candidates_[k].probability >= best_probability - config_.catch_probability_tie) {
-        target_ = candidates_[k].p_world;
-        target_t_s_ = candidates_[k].t_s;
-        break;
+      const Candidate& c = candidates_[k];
+      if (c.probability < (1.0 - config_.catch_probability_tie) * best_probability) continue;
+      if (earliest == nullptr) earliest = &c;
+      if (earliest_reachable == nullptr && c.slack_m >= 0.0) earliest_reachable = &c;
+      const double d2 = (c.p_world - target_).squaredNorm();
+      if (has_target_ && d2 <= kept_d2) {
+        kept_d2 = d2;
+        kept = &c;
       }
     }
+    const Candidate* chosen =
+        kept != nullptr ? kept : (earliest_reachable != nullptr ? earliest_reachable : earliest);
+    target_ = chosen->p_world;
+    target_t_s_ = chosen->t_s;
     has_target_ = true;
     debug_.status = CatchPlanDebug::Status::kTarget;
     debug_.target_t_s = target_t_s_;

@@ -80,6 +80,9 @@ void PlannerConfig::validate() const {
   if (!(std::isfinite(catch_hold_confirm_s) && catch_hold_confirm_s >= 0.0)) {
     fail("catch_hold_confirm_s", "finite and >= 0", catch_hold_confirm_s);
   }
+  if (!(std::isfinite(catch_time_sigmas) && catch_time_sigmas >= 0.0)) {
+    fail("catch_time_sigmas", "finite and >= 0", catch_time_sigmas);
+  }
   if (!(std::isfinite(catch_flight_lost_s) && catch_flight_lost_s > 0.0)) {
     fail("catch_flight_lost_s", "finite and > 0", catch_flight_lost_s);
   }

@@ -173,10 +173,9 @@ TEST(CatchProbabilityPlanner, WithAnExactPathItTakesTheEarliestReachablePointAsF
       << " reachable, path of " << path.points.size() << " to " << path.final().t_s << " s";
   ASSERT_EQ(fastest.last_plan().status, PlanDebug::Status::kNewTarget);
   EXPECT_NEAR(planner.last_plan().best_probability, 1.0, 1e-9);
-  // Samples every sample_dt_s (5 ms) against fastest's bisection: at most one sample later;
-  // and a point whose ball passes within the catch radius of a reachable one counts (the
-  // radius, 0.2 m, at 11 m/s is 0.018 s earlier).
-  EXPECT_GE(planner.last_plan().target_t_s, fastest.last_plan().target_t_s - 0.2 / 11.0 - 0.005);
+  // Samples every sample_dt_s (5 ms) against fastest's bisection: at most one sample later
+  // (among equally probable points the earliest with a reachable mean wins).
+  EXPECT_GE(planner.last_plan().target_t_s, fastest.last_plan().target_t_s - 1e-9);
   EXPECT_LE(planner.last_plan().target_t_s, fastest.last_plan().target_t_s + 0.005 + 1e-9);
   EXPECT_LT((a.p_world - path.at(planner.last_plan().target_t_s).p_world).norm(), 1e-9);
   EXPECT_GE(planner.last_plan().reachable, 1);
@@ -212,9 +211,9 @@ TEST(CatchProbabilityPlanner, AnUncertainPathMovesTheChoiceLaterWhereThereIsSlac
   EXPECT_GT(t_uncertain, t_certain + 0.01);
 }
 
-TEST(CatchProbabilityPlanner, AWideEstimateHedgesAndANarrowOneCommits) {
+TEST(CatchProbabilityPlanner, AWideEstimateHedgesBetweenItsCandidates) {
   const Eigen::Vector3d uav(0.0, 0.0, 2.0);
-  const prediction::BallState ball = thrown_ball(0.3, 2.0);
+  const prediction::BallState ball = thrown_ball(0.1, 0.6);
   const prediction::PredictedPath path = predict(ball);
   ASSERT_EQ(path.covariance.size(), path.points.size());
   CatchProbabilityPlanner planner;

@@ -15,27 +15,31 @@
 //       v_i)^2
 //     (B the 2x3 orthonormal basis of the plane; Phi moves an error along v_i onto the plane,
 //     so the crossing time's uncertainty is included; for m = v_i / |v_i|, Phi = I - m m^T).
-//  2. Time the UAV has: tau_i = t_i - now - margin_s - 2 sd(e) (the ball may come early).
+//  2. Time the UAV has: tau_i = t_i - now - margin_s - catch_time_sigmas sd(e) (the ball may
+//     come early; 2 by default).
 //  3. Slack: if the UAV can reach p_i within tau_i (ReachabilityModel::can_reach), the
 //     largest s in [0, s_max] such that it could still reach p_i + s u (u the unit vector
 //     from the UAV to p_i) within tau_i (bisection): how far the catch point may still move
 //     and be reached. s_max = 3 sqrt(lambda_max(S_i)).
 //  4. Catch probability: P_i = Pr(|d| <= r + s_i), r = catch_radius_m, for a reachable p_i.
-//     For an unreachable p_i: the reachable point q_i nearest to it on the segment from the
-//     UAV (bisection), and P_i = Pr(|d - B (q_i - p_i)| <= r) (offset_disc_probability); 0 if
-//     not even the UAV's own position is reachable in time. The disc probability of a 2-D Gaussian,
+//     For an unreachable p_i (with catch_offset_candidates, the default): the reachable point
+//     q_i nearest to it on the segment from the UAV (bisection), and
+//     P_i = Pr(|d - B (q_i - p_i)| <= r) (offset_disc_probability); 0 if not even the UAV's
+//     own position is reachable in time. The disc probability of a 2-D Gaussian,
 //     with d = L y, y ~ N(0, I) in polar form (|y|^2 is chi-square with 2 degrees of freedom,
 //     exponential):
 //       Pr(|d| <= rho) = 1/(2 pi) int_0^2pi (1 - exp(-rho^2 / (2 q(phi)))) dphi,
 //       q(phi) = l1 cos^2 phi + l2 sin^2 phi  (l1, l2 the eigenvalues of S),
 //     by the midpoint rule over 16 nodes of a quarter period (q is even and pi-periodic;
 //     exact for isotropic S).
-//  5. Choice: the earliest candidate whose P_i is within catch_probability_tie of the largest.
+//  5. Choice: among the candidates with P_i >= (1 - catch_probability_tie) max P, the one
+//     within 0.3 m of the current target (no jumping between equally good points), else the
+//     earliest whose mean is reachable (as fastest), else the earliest.
 //     If the largest is below catch_hedge_probability and the tube is wide there (its spread
 //     sqrt(trace S) exceeds the catch radius), the UAV hedges: it flies to the P-weighted mean
 //     of the candidates, the point that keeps the probability mass it can reach, instead of
 //     committing to one point of the mean path or waiting. If no candidate has a probability
-//     above 1e-3, the last target is kept (as fastest keeps it when nothing is reachable).
+//     above 0.05, the last target is kept (as fastest keeps it when nothing is reachable).
 //  6. Commit: once the ball is due at the current target within commit_s, the target only
 //     moves to the new path's point nearest to it (as PredictionPlanner: the reach model's
 //     latency would otherwise make the UAV's own spot "unreachable" at the end).
@@ -119,6 +123,7 @@ class CatchProbabilityPlanner final : public Planner {
     Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
     double probability = 0.0;
     double spread_m = 0.0;  ///< sqrt(trace S_i)
+    double slack_m = -1.0;  ///< s_i; -1 for an unreachable mean
   };
   struct Detection {
     double t_s = 0.0;

@@ -111,8 +111,8 @@ struct PlannerConfig {
   /// catch-probability (catch_probability_planner.hpp): below this best catch probability the
   /// estimate counts as wide and the UAV hedges, in [0, 1] (0: never hedge).
   double catch_hedge_probability = 0.5;
-  /// catch-probability: candidates within this of the best probability tie; the earliest wins,
-  /// in [0, 1).
+  /// catch-probability: candidates with at least (1 - this) times the best probability tie;
+  /// the earliest wins, in [0, 1).
   double catch_probability_tie = 0.02;
   /// catch-probability: a flight begins when the detections move faster than this [m/s]
   /// (a held or carried ball in scenarios A-C moves at 0-1.2 m/s, a throw at 5-15 m/s).
@@ -120,6 +120,12 @@ struct PlannerConfig {
   /// catch-probability: a ball seen slower than catch_flight_speed_m_s for this long is held
   /// or carried, and the planner follows it as cat-mouse-yaw [s].
   double catch_hold_confirm_s = 0.3;
+  /// catch-probability: also score candidates whose mean is unreachable, by the chance that the
+  /// ball passes within the catch radius of the nearest reachable point (off: they score 0).
+  bool catch_offset_candidates = true;
+  /// catch-probability: the UAV must be there this many standard deviations of the crossing
+  /// time before the ball's mean time (on top of margin_s), >= 0.
+  double catch_time_sigmas = 2.0;
   /// catch-probability: a flight ends after this long without a detection [s].
   double catch_flight_lost_s = 0.5;
 
