@@ -11,7 +11,9 @@ struct NodeCore::Impl {
 
 NodeCore::NodeCore(const NodeSettings& settings)
     : impl_(std::make_unique<Impl>(pipeline_options(settings))),
-      has_mount_(settings.extrinsics.has_value()) {}
+      has_mount_(settings.extrinsics.has_value()) {
+  frame_.path.reserve(1024);  // the predicted path's points, as the pipeline's own buffer
+}
 
 NodeCore::~NodeCore() = default;
 
@@ -27,11 +29,17 @@ const NodeFrame& NodeCore::on_cloud(const PointCloudMessage& cloud) {
   frame_.has_setpoint = false;
   frame_.has_estimate = false;
   frame_.path.clear();
+  frame_.decode_s = frame_.detect_s = frame_.update_s = frame_.predict_s = frame_.plan_s = 0.0;
   if (!has_mount_) {
     frame_.status = "no-mount";
     return frame_;
   }
   const FrameResult result = impl_->pipeline.on_cloud(cloud);
+  frame_.decode_s = result.times.decode_s;
+  frame_.detect_s = result.times.detect_s;
+  frame_.update_s = result.times.update_s;
+  frame_.predict_s = result.times.predict_s;
+  frame_.plan_s = result.times.plan_s;
   frame_.status = to_string(result.status);
   frame_.detected = result.measurement.has_value();
   frame_.has_setpoint = result.status == FrameStatus::kPlanned && result.has_setpoint;

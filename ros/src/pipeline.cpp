@@ -1,5 +1,6 @@
 #include "intercept/ros/pipeline.hpp"
 
+#include <chrono>
 #include <cmath>
 
 #include "intercept/detection/detection_config.hpp"
@@ -25,7 +26,56 @@ bool same_fields(const std::vector<PointField>& a, const std::vector<PointField>
   return true;
 }
 
+using Clock = std::chrono::steady_clock;
+
+// Predicted path points reserved up front (rk45 to the ground: 15-25 points on the test's bag).
+constexpr std::size_t kPathReserve = 1024;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
 }  // namespace
+
+CameraModel CameraModel::from_fov(int width, int height, double hfov_rad) {
+  CameraModel camera;
+  camera.width = width;
+  camera.height = height;
+  camera.fx = 0.5 * width / std::tan(0.5 * hfov_rad);
+  camera.fy = camera.fx;
+  camera.cx = 0.5 * width;
+  camera.cy = 0.5 * height;
+  return camera;
+}
+
+planning::ImageObservation CameraModel::observe(const Eigen::Vector3d& p_camera) const {
+  planning::ImageObservation image;
+  if (!(p_camera.z() > 0.0) || !p_camera.allFinite()) return image;
+  const double u = fx * p_camera.x() / p_camera.z() + cx;
+  const double v = fy * p_camera.y() / p_camera.z() + cy;
+  if (!(u >= 0.0 && u < width && v >= 0.0 && v < height)) return image;
+  image.offset_normalized = Eigen::Vector2d((u - cx) / (0.5 * width), (v - cy) / (0.5 * height));
+  return image;
+}
+
+void CameraModel::validate() const {
+  if (width <= 0) throw Error("camera width must be > 0, got " + std::to_string(width));
+  if (height <= 0) throw Error("camera height must be > 0, got " + std::to_string(height));
+  if (!(std::isfinite(fx) && fx > 0.0)) {
+    throw Error("camera fx must be finite and > 0, got " + std::to_string(fx));
+  }
+  if (!(std::isfinite(fy) && fy > 0.0)) {
+    throw Error("camera fy must be finite and > 0, got " + std::to_string(fy));
+  }
+  if (!(std::isfinite(cx) && cx > 0.0 && cx < width)) {
+    throw Error("camera cx must be in (0, width " + std::to_string(width) + "), got " +
+                std::to_string(cx));
+  }
+  if (!(std::isfinite(cy) && cy > 0.0 && cy < height)) {
+    throw Error("camera cy must be in (0, height " + std::to_string(height) + "), got " +
+                std::to_string(cy));
+  }
+}
 
 Eigen::Isometry3d world_camera(const OdometrySample& pose, const Eigen::Isometry3d& T_body_camera) {
   Eigen::Isometry3d T_world_body = Eigen::Isometry3d::Identity();
@@ -53,6 +103,7 @@ std::optional<estimation::Measurement> world_measurement(const detection::Detect
 
 void PipelineOptions::validate() const {
   detector.validate();
+  camera.validate();
   planner_config.validate();
   predictor.validate();
   if (!T_body_camera.matrix().allFinite()) throw Error("extrinsics: not finite");
@@ -96,6 +147,33 @@ PipelineOptions pipeline_options(const NodeSettings& settings) {
     }
     options.T_body_camera.linear() = q.normalized().toRotationMatrix();
     options.T_body_camera.translation() = Eigen::Vector3d(e[0], e[1], e[2]);
+  }
+  if (settings.catch_radius_m) {
+    // Checked on its own so that the message names this parameter, not ~uav.
+    planning::PlannerConfig check;
+    check.catch_radius_m = *settings.catch_radius_m;
+    try {
+      check.validate();
+    } catch (const Error& e) {
+      throw Error(std::string("~catch_radius: ") + e.what());
+    }
+    options.planner_config.catch_radius_m = *settings.catch_radius_m;
+  }
+  const double hfov = settings.camera_hfov_rad.value_or(CameraModel::kSimHfovRad);
+  if (!(std::isfinite(hfov) && hfov > 0.0 && hfov < M_PI)) {
+    throw Error("~camera/hfov must be in (0, pi) rad, got " + std::to_string(hfov));
+  }
+  CameraModel& camera = options.camera;
+  camera = CameraModel::from_fov(settings.camera_width.value_or(camera.width),
+                                 settings.camera_height.value_or(camera.height), hfov);
+  if (settings.camera_fx) camera.fx = *settings.camera_fx;
+  if (settings.camera_fy) camera.fy = *settings.camera_fy;
+  if (settings.camera_cx) camera.cx = *settings.camera_cx;
+  if (settings.camera_cy) camera.cy = *settings.camera_cy;
+  try {
+    camera.validate();
+  } catch (const Error& e) {
+    throw Error(std::string("~camera: ") + e.what());
   }
   planning::UavLimits& limits = options.planner_config.reach.limits;
   if (settings.max_horizontal_speed_m_s)
@@ -146,7 +224,14 @@ Pipeline::Pipeline(const PipelineOptions& options)
       detector_(options.detector),
       estimator_(estimation::make_estimator(options.estimator, options.estimator_config)),
       planner_(planning::make_planner(options.planner, options.planner_config)),
-      predictor_(prediction::FlightModel(), options.predictor) {}
+      predictor_(prediction::FlightModel(), options.predictor) {
+  // The decode buffer at the camera's size, every page touched now: growing and first touching
+  // it (32 bytes a point, 9.8 MB at 640 x 480) cost the first cloud 24-34 ms of CPU time.
+  cloud_.resize(static_cast<std::size_t>(options_.camera.width),
+                static_cast<std::size_t>(options_.camera.height));
+  path_.points.reserve(kPathReserve);
+  path_.covariance.reserve(kPathReserve);
+}
 
 Pipeline::~Pipeline() = default;
 
@@ -154,6 +239,7 @@ void Pipeline::on_odometry(const OdometrySample& pose) { poses_.add(pose); }
 
 FrameResult Pipeline::on_cloud(const PointCloudMessage& cloud) {
   FrameResult result;
+  const Clock::time_point t0 = Clock::now();
   if (!layout_ || layout_point_step_ != cloud.point_step ||
       !same_fields(layout_fields_, cloud.fields)) {
     std::string error;
@@ -166,6 +252,8 @@ FrameResult Pipeline::on_cloud(const PointCloudMessage& cloud) {
     return result;
   }
   result.decode = decode_cloud(cloud, *layout_, cloud_);
+  const Clock::time_point t_decoded = Clock::now();
+  result.times.decode_s = seconds_between(t0, t_decoded);
   if (result.decode != DecodeStatus::kOk) return result;
   const std::optional<OdometrySample> pose = poses_.at(cloud.t_stamp_s, options_.max_pose_gap_s);
   if (!pose) {
@@ -188,15 +276,21 @@ FrameResult Pipeline::on_cloud(const PointCloudMessage& cloud) {
   }
 
   const detection::Detection detection = detector_.detect(cloud_);
+  const Clock::time_point t_detected = Clock::now();
+  result.times.detect_s = seconds_between(t_decoded, t_detected);  // with the pose look-up
   result.detection = detection.status;
   result.measurement = world_measurement(detection, *pose, options_.T_body_camera, cloud.t_stamp_s);
   if (result.measurement) {
     result.update = estimator_->update(*result.measurement).status;
     latest_detection_ = result.measurement->p_world;
     latest_detection_t_ = cloud.t_stamp_s;
+    result.image = options_.camera.observe(detection.center_camera);
+    input.image = result.image;
   }
   input.latest_detection_world = latest_detection_;
   input.latest_detection_t_s = latest_detection_t_;
+  const Clock::time_point t_updated = Clock::now();
+  result.times.update_s = seconds_between(t_detected, t_updated);
 
   result.estimate = estimator_->estimate();
   prediction::BallState ball;
@@ -208,8 +302,11 @@ FrameResult Pipeline::on_cloud(const PointCloudMessage& cloud) {
       result.path = &path_;
     }
   }
+  const Clock::time_point t_predicted = Clock::now();
+  result.times.predict_s = seconds_between(t_updated, t_predicted);
   result.setpoint = planner_->plan(input);
   result.has_setpoint = result.setpoint.finite();
+  result.times.plan_s = seconds_between(t_predicted, Clock::now());
   return result;
 }
 

@@ -6,6 +6,7 @@ target_link_libraries(intercept_test_bags PUBLIC intercept::ros intercept::sim)
 intercept_target_warnings(intercept_test_bags)
 
 intercept_add_test_suite(intercept_ros_tests SOURCES test_bag_reader.cpp test_bag_round_trip.cpp
+  test_pipeline.cpp
   LIBS intercept_test_bags intercept::ros intercept::sim)
 target_compile_definitions(intercept_ros_tests PRIVATE INTERCEPT_CLI="$<TARGET_FILE:intercept>")
 add_dependencies(intercept_ros_tests intercept)

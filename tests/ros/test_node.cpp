@@ -172,6 +172,56 @@ struct Collected final : ros::BagHandler {
   void on_transform(const ros::FrameTransform& t) override { transforms[t.child_frame] = t; }
 };
 
+/// roscore on 127.0.0.1 at a free port, the environment pointing every ROS process started after
+/// it there (ROS_MASTER_URI, ROS_IP=127.0.0.1) and its files into `dir`; stopped on destruction.
+class PrivateMaster {
+ public:
+  explicit PrivateMaster(const std::string& dir) : port_(free_loopback_port()) {
+    if (port_ <= 0) return;
+    const std::string master = "http://127.0.0.1:" + std::to_string(port_);
+    ::setenv("ROS_MASTER_URI", master.c_str(), 1);
+    ::setenv("ROS_IP", "127.0.0.1", 1);
+    ::unsetenv("ROS_HOSTNAME");
+    ::setenv("ROS_HOME", (dir + "/ros_home").c_str(), 1);
+    ::setenv("ROS_LOG_DIR", (dir + "/ros_log").c_str(), 1);
+    ::setenv("ROSCONSOLE_STDOUT_LINE_BUFFERED", "1", 1);
+    log_ = dir + "/roscore.log";
+    roscore_.emplace(std::vector<std::string>{"roscore", "-p", std::to_string(port_)}, log_);
+    const auto deadline = Clock::now() + std::chrono::seconds(30);
+    while (!loopback_port_open(port_) && Clock::now() < deadline && roscore_->running()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+  bool up() const { return port_ > 0 && loopback_port_open(port_); }
+  std::string log() const { return slurp(log_); }
+  void stop() {
+    if (roscore_) roscore_->stop(std::chrono::seconds(10));
+  }
+
+ private:
+  int port_;
+  std::string log_;
+  std::optional<Child> roscore_;
+};
+
+TEST(InterceptNode, BadCatchRadiusExitsWithTheLibrarysMessage) {
+  const testing::ScopedTempDir temp_dir("intercept_node_test");
+  const std::string& dir = temp_dir.path();
+  PrivateMaster master(dir);
+  ASSERT_TRUE(master.up()) << master.log();
+  const std::string node_log = dir + "/node.log";
+  Child node({INTERCEPT_NODE, "_catch_radius:=-1"}, node_log);
+  const std::optional<int> exit_code = node.wait(std::chrono::seconds(30));
+  ASSERT_TRUE(exit_code.has_value()) << "intercept_node still running with ~catch_radius -1";
+  EXPECT_EQ(*exit_code, 2);
+  const std::string log = slurp(node_log);
+  EXPECT_NE(log.find("error: ~catch_radius: PlannerConfig: catch_radius_m must be finite and > 0, "
+                     "got -1"),
+            std::string::npos)
+      << log;
+  master.stop();
+}
+
 TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
   const testing::ScopedTempDir temp_dir("intercept_node_test");
   const std::string& dir = temp_dir.path();
@@ -182,21 +232,8 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
   ASSERT_EQ(scenario.exit_code, 0) << scenario.err;
 
   // GIVEN a private master on the loopback only
-  const int port = free_loopback_port();
-  ASSERT_GT(port, 0);
-  const std::string master = "http://127.0.0.1:" + std::to_string(port);
-  ::setenv("ROS_MASTER_URI", master.c_str(), 1);
-  ::setenv("ROS_IP", "127.0.0.1", 1);
-  ::unsetenv("ROS_HOSTNAME");
-  ::setenv("ROS_HOME", (dir + "/ros_home").c_str(), 1);
-  ::setenv("ROS_LOG_DIR", (dir + "/ros_log").c_str(), 1);
-  ::setenv("ROSCONSOLE_STDOUT_LINE_BUFFERED", "1", 1);
-  Child roscore({"roscore", "-p", std::to_string(port)}, dir + "/roscore.log");
-  const auto deadline = Clock::now() + std::chrono::seconds(30);
-  while (!loopback_port_open(port) && Clock::now() < deadline && roscore.running()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_TRUE(loopback_port_open(port)) << slurp(dir + "/roscore.log");
+  PrivateMaster roscore(dir);
+  ASSERT_TRUE(roscore.up()) << roscore.log();
 
   // WHEN the node runs and the bag is played to it, its setpoints recorded
   const std::string node_log = dir + "/node.log";
@@ -217,17 +254,26 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
   const std::optional<int> node_exit = node.stop(std::chrono::seconds(10));
   ASSERT_TRUE(node_exit.has_value()) << "intercept_node did not exit within 10 s of SIGINT";
   EXPECT_EQ(*node_exit, 0) << slurp(node_log);
-  roscore.stop(std::chrono::seconds(10));
+  roscore.stop();
 
-  // Its own processing time per cloud (arrival to published).
+  // Its own processing time per cloud (arrival to published), wall-clock and CPU, and stages.
   const std::string log = slurp(node_log);
-  const std::regex line("frame stamp=([0-9.]+) status=([a-z-]+) .*processing_ms=([0-9.]+)");
-  std::vector<double> ms, stamps;
+  const std::regex line("frame stamp=([0-9.]+) status=([a-z-]+) ([^\\n]*)");
+  const std::regex pair("([a-z]+)_ms=([0-9.]+)");
+  std::vector<double> stamps;
+  std::map<std::string, std::vector<double>> times_ms;  // processing, cpu, convert, ... [ms]
   for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator();
        ++it) {
     stamps.push_back(std::stod((*it)[1]));
-    ms.push_back(std::stod((*it)[3]));
+    const std::string rest = (*it)[3];
+    for (auto p = std::sregex_iterator(rest.begin(), rest.end(), pair); p != std::sregex_iterator();
+         ++p) {
+      times_ms[(*p)[1]].push_back(std::stod((*p)[2]));
+    }
   }
+  const std::vector<double>& ms = times_ms["processing"];
+  ASSERT_EQ(ms.size(), stamps.size()) << log;
+  ASSERT_EQ(times_ms["cpu"].size(), stamps.size()) << log;
   ASSERT_FALSE(ms.empty()) << log;
   // The same pipeline offline on the same frames (the bag's odometry, the clouds the node took).
   ros::Pipeline pipeline(ros::pipeline_options(ros::NodeSettings{}));
@@ -255,21 +301,33 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
     compared += 1;
   }
 
-  std::vector<double> sorted = ms;
-  std::sort(sorted.begin(), sorted.end());
-  std::vector<double> offline_sorted = offline.offline_ms;
-  std::sort(offline_sorted.begin(), offline_sorted.end());
+  const auto quantile = [](std::vector<double> values, double q) {
+    std::sort(values.begin(), values.end());
+    return values[static_cast<std::size_t>(std::ceil(q * (values.size() - 1)))];
+  };
   std::printf(
       "[ node ] %zu of %d clouds processed (the rest dropped), %zu setpoints compared, "
-      "largest difference %.3g m; processing time per 640x480 cloud: median %.2f ms, "
-      "max %.2f ms (offline, the same calls in this process: median %.2f ms, max %.2f ms)\n",
-      ms.size(), offline.clouds, compared, worst, sorted[sorted.size() / 2], sorted.back(),
-      offline_sorted[offline_sorted.size() / 2], offline_sorted.back());
-  // The issue asks for 5 ms per cloud. On the shared two-core test machine that does not hold
-  // reliably: single frames take 15-35 ms (the same calls offline in this process peak at
-  // 11-17 ms: the scheduler, not the pipeline), and the median itself ranged 2.5-7.3 ms over
-  // runs. The check is a regression bound on the median (a blocking call or an allocation storm
-  // would break it), not the 5 ms; the numbers are printed above.
+      "largest difference %.3g m\n",
+      ms.size(), offline.clouds, compared, worst);
+  times_ms["offline"] = offline.offline_ms;
+  for (const char* name : {"processing", "cpu", "convert", "decode", "detect", "update", "predict",
+                           "plan", "publish", "waited", "offline"}) {
+    const std::vector<double>& v = times_ms[name];
+    if (v.empty()) continue;
+    std::printf("[ node ] %-10s per 640x480 cloud [ms]: median %.3f, p99 %.3f, max %.3f\n", name,
+                quantile(v, 0.5), quantile(v, 0.99), quantile(v, 1.0));
+  }
+  // The slow frames (over twice the median) in full, with their place in the sequence.
+  const double median_ms = quantile(ms, 0.5);
+  std::size_t index = 0;
+  for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator();
+       ++it, ++index) {
+    if (ms[index] > 2.0 * median_ms) {
+      std::printf("[ node ] slow frame %zu: %s\n", index, it->str().c_str());
+    }
+  }
+  std::vector<double> sorted = ms;
+  std::sort(sorted.begin(), sorted.end());
   EXPECT_LE(sorted[sorted.size() / 2], 15.0) << "median processing time per cloud [ms]";
 }
 

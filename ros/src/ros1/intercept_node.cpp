@@ -28,6 +28,8 @@
 #include <std_msgs/Float64.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <time.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -45,6 +47,14 @@
 namespace intercept::ros {
 namespace {
 
+/// The calling thread's CPU time [s] (CLOCK_THREAD_CPUTIME_ID: it does not advance while the
+/// thread waits for a core, unlike the wall clock).
+double thread_cpu_s() {
+  timespec t{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 template <class T>
 std::optional<T> optional_param(const ::ros::NodeHandle& nh, const std::string& name) {
   T value;
@@ -59,6 +69,15 @@ std::optional<double> number_param(const ::ros::NodeHandle& nh, const std::strin
   if (nh.getParam(name, integer)) return static_cast<double>(integer);
   if (nh.hasParam(name)) throw Error("~" + name + ": expected a number");
   return std::nullopt;
+}
+
+std::optional<int> int_param(const ::ros::NodeHandle& nh, const std::string& name) {
+  const std::optional<double> value = number_param(nh, name);
+  if (!value) return std::nullopt;
+  if (!(std::isfinite(*value) && *value == std::floor(*value) && std::abs(*value) <= 1e9)) {
+    throw Error("~" + name + ": expected an integer, got " + std::to_string(*value));
+  }
+  return static_cast<int>(*value);
 }
 
 template <std::size_t N, class T>
@@ -118,6 +137,14 @@ NodeSettings read_settings(const ::ros::NodeHandle& nh) {
   s.min_height_m = number_param(nh, "uav/min_height");
   s.max_height_m = number_param(nh, "uav/max_height");
   if (const auto gap = number_param(nh, "max_odometry_gap")) s.max_pose_gap_s = *gap;
+  s.catch_radius_m = number_param(nh, "catch_radius");
+  s.camera_width = int_param(nh, "camera/width");
+  s.camera_height = int_param(nh, "camera/height");
+  s.camera_hfov_rad = number_param(nh, "camera/hfov");
+  s.camera_fx = number_param(nh, "camera/fx");
+  s.camera_fy = number_param(nh, "camera/fy");
+  s.camera_cx = number_param(nh, "camera/cx");
+  s.camera_cy = number_param(nh, "camera/cy");
   return s;
 }
 
@@ -139,6 +166,7 @@ class InterceptNode {
         private_nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("estimate_covariance", 10);
     path_ = private_nh.advertise<nav_msgs::Path>("predicted_path", 10);
     timing_ = private_nh.advertise<std_msgs::Float64>("processing_time", 10);
+    cpu_timing_ = private_nh.advertise<std_msgs::Float64>("processing_cpu_time", 10);
     const ::ros::TransportHints hints = ::ros::TransportHints().tcpNoDelay();
     odometry_sub_ = nh.subscribe(odom_topic, 50, &InterceptNode::on_odometry, this, hints);
     tf_sub_ = nh.subscribe("/tf_static", 10, &InterceptNode::on_tf_static, this, hints);
@@ -189,6 +217,7 @@ class InterceptNode {
     const sensor_msgs::PointCloud2::ConstPtr message = pending_;
     pending_.reset();
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = thread_cpu_s();
     const double waited = std::chrono::duration<double>(start - pending_arrival_).count();
     ros1::cloud_of(*message, cloud_);
     if (!tf_mount_given_ && mount_frame_ != cloud_.frame_id) {
@@ -197,7 +226,9 @@ class InterceptNode {
         mount_frame_ = cloud_.frame_id;
       }
     }
+    const auto converted = std::chrono::steady_clock::now();
     const NodeFrame& frame = core_.on_cloud(cloud_);
+    const auto processed = std::chrono::steady_clock::now();
     const std_msgs::Header header = header_of(message->header.stamp);
     if (frame.has_setpoint) {
       geometry_msgs::PoseStamped setpoint;
@@ -209,13 +240,15 @@ class InterceptNode {
       setpoint.pose.orientation.z = std::sin(0.5 * frame.setpoint_yaw_rad);
       setpoint_.publish(setpoint);
     }
-    if (frame.has_estimate) {
-      geometry_msgs::PointStamped point;
-      point.header = header;
-      point.point.x = frame.estimate_world.x();
-      point.point.y = frame.estimate_world.y();
-      point.point.z = frame.estimate_world.z();
-      estimate_.publish(point);
+    // The diagnostics (for RViz) are built only for a topic somebody subscribes to: the
+    // setpoint goes out first and the rest costs nothing when nobody listens.
+    geometry_msgs::PointStamped point;
+    point.header = header;
+    point.point.x = frame.estimate_world.x();
+    point.point.y = frame.estimate_world.y();
+    point.point.z = frame.estimate_world.z();
+    if (frame.has_estimate && estimate_.getNumSubscribers() > 0) estimate_.publish(point);
+    if (frame.has_estimate && covariance_.getNumSubscribers() > 0) {
       geometry_msgs::PoseWithCovarianceStamped pose;
       pose.header = header;
       pose.pose.pose.position = point.point;
@@ -226,7 +259,7 @@ class InterceptNode {
       }
       covariance_.publish(pose);
     }
-    if (!frame.path.empty()) {
+    if (!frame.path.empty() && path_.getNumSubscribers() > 0) {
       nav_msgs::Path path;
       path.header = header;
       path.poses.resize(frame.path.size());
@@ -241,18 +274,29 @@ class InterceptNode {
       }
       path_.publish(path);
     }
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const auto end = std::chrono::steady_clock::now();
+    const double seconds = std::chrono::duration<double>(end - start).count();
+    const double cpu_seconds = thread_cpu_s() - cpu_start;
     std_msgs::Float64 timing;
     timing.data = seconds;
     timing_.publish(timing);
+    timing.data = cpu_seconds;
+    cpu_timing_.publish(timing);
     if (log_frames_) {
-      // One line per cloud for tests and tuning (ROS_INFO's output is buffered by rosconsole).
+      // One line per cloud for tests and tuning (ROS_INFO's output is buffered by rosconsole):
+      // wall-clock and thread CPU time of the whole processing, then the stages' wall-clock
+      // times (the PointCloud2 view and mount, the pipeline's five, the publishing).
+      const auto ms = [](std::chrono::steady_clock::duration d) {
+        return std::chrono::duration<double, std::milli>(d).count();
+      };
       ROS_INFO(
-          "frame stamp=%.9f status=%s detected=%d setpoint=%d processing_ms=%.3f "
-          "waited_ms=%.3f dropped=%d",
+          "frame stamp=%.9f status=%s detected=%d setpoint=%d processing_ms=%.3f cpu_ms=%.3f "
+          "convert_ms=%.3f decode_ms=%.3f detect_ms=%.3f update_ms=%.3f predict_ms=%.3f "
+          "plan_ms=%.3f publish_ms=%.3f path=%zu waited_ms=%.3f dropped=%d",
           message->header.stamp.toSec(), frame.status.c_str(), frame.detected ? 1 : 0,
-          frame.has_setpoint ? 1 : 0, 1e3 * seconds, 1e3 * waited, dropped_);
+          frame.has_setpoint ? 1 : 0, 1e3 * seconds, 1e3 * cpu_seconds, ms(converted - start),
+          1e3 * frame.decode_s, 1e3 * frame.detect_s, 1e3 * frame.update_s, 1e3 * frame.predict_s,
+          1e3 * frame.plan_s, ms(end - processed), frame.path.size(), 1e3 * waited, dropped_);
     } else {
       ROS_DEBUG_THROTTLE(1.0, "intercept_node: %s, %.2f ms", frame.status.c_str(), 1e3 * seconds);
     }
@@ -275,7 +319,7 @@ class InterceptNode {
   bool tf_mount_given_ = core_.has_mount();
   std::string world_frame_, body_frame_;
   bool log_frames_ = false;
-  ::ros::Publisher setpoint_, estimate_, covariance_, path_, timing_;
+  ::ros::Publisher setpoint_, estimate_, covariance_, path_, timing_, cpu_timing_;
   ::ros::Subscriber odometry_sub_, tf_sub_, cloud_sub_;
   std::map<std::string, FrameTransform> transforms_;
   std::string mount_frame_;

@@ -29,6 +29,8 @@ struct NodeFrame {
   Eigen::Vector3d estimate_world = Eigen::Vector3d::Zero();
   Eigen::Matrix3d estimate_covariance = Eigen::Matrix3d::Zero();  ///< position block [m^2]
   std::vector<std::pair<double, Eigen::Vector3d>> path;           ///< predicted (t, p)
+  /// Wall-clock time of the pipeline's stages for this cloud (StageTimes, pipeline.hpp) [s].
+  double decode_s = 0.0, detect_s = 0.0, update_s = 0.0, predict_s = 0.0, plan_s = 0.0;
 };
 
 class NodeCore {
@@ -44,7 +46,8 @@ class NodeCore {
   bool has_mount() const { return has_mount_; }
   void set_mount(const Eigen::Isometry3d& T_body_camera);
   void on_odometry(const OdometrySample& pose);
-  /// Never throws. The result is valid until the next call.
+  /// Never throws. The result is valid until the next call (frame.path keeps its capacity,
+  /// 1024 points reserved at construction; the pipeline's buffers are pre-sized, pipeline.hpp).
   const NodeFrame& on_cloud(const PointCloudMessage& cloud);
 
  private:

@@ -34,7 +34,16 @@ struct NodeSettings {
   std::optional<double> max_acceleration_down_m_s2;        ///< ~uav/max_acceleration_down
   std::optional<double> max_tilt_deg;                      ///< ~uav/max_tilt_deg
   std::optional<double> min_height_m, max_height_m;        ///< ~uav/min_height, max_height
-  double max_pose_gap_s = 0.05;                            ///< ~max_odometry_gap
+  /// ~catch_radius: planning::PlannerConfig::catch_radius_m [m] (default 0.2, the sim's).
+  std::optional<double> catch_radius_m;
+  // ~camera/...: the intrinsics behind the planners' image observation (CameraModel in
+  // pipeline.hpp): CameraModel::from_fov(width, height, hfov), then fx, fy, cx, cy override.
+  // Defaults: the sim's camera (640 x 480, hfov 1.047 rad, principal point at the centre).
+  std::optional<int> camera_width, camera_height;  ///< ~camera/width, height [px]
+  std::optional<double> camera_hfov_rad;           ///< ~camera/hfov [rad]
+  std::optional<double> camera_fx, camera_fy;      ///< ~camera/fx, fy [px] (camera_info K[0], K[4])
+  std::optional<double> camera_cx, camera_cy;      ///< ~camera/cx, cy [px] (K[2], K[5])
+  double max_pose_gap_s = 0.05;                    ///< ~max_odometry_gap
 };
 
 }  // namespace intercept::ros

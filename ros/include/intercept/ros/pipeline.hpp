@@ -9,13 +9,15 @@
 // they come from a live node or a bag read offline.
 //
 // Frames: world ENU (z up, MAVROS's local frame), body FLU, camera optical. Units SI.
-// The per-frame path (on_odometry, on_cloud) never throws; its cloud and path buffers are reused
-// (grown to the largest cloud once), but the estimate it returns is a copy (Estimate's
+// The per-frame path (on_odometry, on_cloud) never throws; its cloud and path buffers are sized
+// at construction (the decode buffer to CameraModel's width x height, every page touched; a
+// larger cloud grows it once) and reused, but the estimate it returns is a copy (Estimate's
 // covariance is a dynamic matrix: one small allocation per frame).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <cmath>
 #include <memory>
 #include <optional>
 #include <string>
@@ -46,8 +48,46 @@ std::optional<estimation::Measurement> world_measurement(const detection::Detect
                                                          const Eigen::Isometry3d& T_body_camera,
                                                          double t_s);
 
+/// The depth camera's pinhole intrinsics, for the planners' image observation (where the
+/// detection sits in the image; cat-mouse-yaw yaws on it). For the detected centre p_camera =
+/// (x, y, z) in the optical frame (x right, y down, z forward):
+///   u = fx x / z + cx,  v = fy y / z + cy,
+///   offset_normalized = ((u - cx) / (width / 2), (v - cy) / (height / 2))
+/// (planning::ImageObservation: the offset from the principal point over half the image size),
+/// zero when the centre does not project inside the image (as the sim's agent does). Defaults:
+/// the sim's camera (sim::CameraIntrinsics: 640 x 480, horizontal FOV 1.047 rad, square pixels,
+/// principal point at the image centre; fx = fy = (width / 2) / tan(hfov / 2) = 554.38 px).
+struct CameraModel {
+  static constexpr double kSimHfovRad = 1.047;      ///< sim::CameraIntrinsics::hfov_rad
+  int width = 640;                                  ///< [px]
+  int height = 480;                                 ///< [px]
+  double fx = 320.0 / std::tan(0.5 * kSimHfovRad);  ///< [px]
+  double fy = 320.0 / std::tan(0.5 * kSimHfovRad);  ///< [px]
+  double cx = 320.0;                                ///< [px]
+  double cy = 240.0;                                ///< [px]
+
+  /// Square pixels, principal point at the centre: fx = fy = (width / 2) / tan(hfov / 2).
+  static CameraModel from_fov(int width, int height, double hfov_rad);
+  /// The image observation of p_camera (above).
+  planning::ImageObservation observe(const Eigen::Vector3d& p_camera) const;
+  /// Throws intercept::Error naming the field: width, height > 0; fx, fy finite and > 0;
+  /// cx in (0, width), cy in (0, height).
+  void validate() const;
+};
+
+/// Wall-clock time of each stage of one Pipeline::on_cloud call (steady_clock) [s].
+struct StageTimes {
+  double decode_s = 0.0;   ///< PointCloud2 bytes -> ColoredCloud
+  double detect_s = 0.0;   ///< detection::Detector
+  double update_s = 0.0;   ///< world measurement and estimator update
+  double predict_s = 0.0;  ///< estimate and prediction
+  double plan_s = 0.0;     ///< planner
+};
+
 struct PipelineOptions {
   detection::DetectorOptions detector;
+  /// The camera's intrinsics, for the planners' image observation.
+  CameraModel camera;
   /// The camera optical frame in the body frame (the /tf_static mount or the ~extrinsics).
   Eigen::Isometry3d T_body_camera = Eigen::Isometry3d::Identity();
   std::string estimator = "ekf-drag-magnus";  ///< the project's best (sim::default_estimator)
@@ -83,12 +123,15 @@ struct FrameResult {
   DecodeStatus decode = DecodeStatus::kOk;
   detection::DetectionStatus detection = detection::DetectionStatus::kNotFound;
   std::optional<estimation::Measurement> measurement;
+  /// Where the detection sits in the image (with a measurement; CameraModel::observe).
+  std::optional<planning::ImageObservation> image;
   estimation::UpdateStatus update = estimation::UpdateStatus::kNotFinite;
   std::optional<estimation::Estimate> estimate;
   /// The predicted path (valid until the next on_cloud); nullptr when there is none.
   const prediction::PredictedPath* path = nullptr;
   planning::Setpoint setpoint;
   bool has_setpoint = false;
+  StageTimes times;
 };
 
 class Pipeline {
