@@ -3,10 +3,11 @@
 // address), `rosbag play` of a sim bag (`scenario D --seed 3 --bag`, 640 x 480 clouds,
 // uncompressed), `rosbag record` of the node's setpoints. THEN every setpoint equals the same
 // pipeline run offline (intercept::ros::Pipeline, the node's parameters) on the same frames (the
-// bag's odometry and the clouds the node took; it drops a cloud that a newer one overtakes) to
-// 1e-9 m and 1e-9 rad, frame by frame; the node's own processing time per cloud (from the start
-// of its processing to the last message published) is printed and its median bounded (see the
-// check: the 5 ms is not held here); it exits 0 on SIGINT. Every process started is in its own
+// bag's odometry up to the newest stamp the node had, and the clouds the node took; it drops a
+// cloud that a newer one overtakes) to 1e-9 m and 1e-9 rad, frame by frame; every cloud's own
+// processing time (from the start of its processing to the last message published), wall-clock
+// and CPU, is at most 5 ms (the node at ~realtime_priority 10); it exits 0 on SIGINT. A bad
+// ~catch_radius makes it exit 2 with the library's message. Every process started is in its own
 // process group, stopped with SIGINT and killed (SIGKILL) if still there after a bounded wait;
 // every wait is bounded.
 
@@ -24,6 +25,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -101,13 +103,19 @@ class Child {
     }
     return exit_code_;
   }
-  /// SIGINT to the group, wait; then SIGKILL to the group. Returns the exit code after SIGINT.
+  /// SIGINT to the group, wait for the process and then the rest of its group (`rosbag record`
+  /// is a Python wrapper whose C++ child closes the bag after the wrapper exits); then SIGKILL
+  /// to the group. Returns the exit code after SIGINT.
   std::optional<int> stop(std::chrono::milliseconds timeout) {
     if (pid_ <= 0) return exit_code_;
     std::optional<int> code = exit_code_;
     if (!code) {
       ::kill(-pid_, SIGINT);
       code = wait(timeout);
+      const auto end = Clock::now() + timeout;
+      while (code && ::kill(-pid_, 0) == 0 && Clock::now() < end) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
     }
     ::kill(-pid_, SIGKILL);  // whatever of the group is left (roscore's children)
     if (!exit_code_) wait(std::chrono::seconds(5));
@@ -136,6 +144,11 @@ struct Collected final : ros::BagHandler {
   ros::Pipeline* pipeline = nullptr;
   /// The clouds the node processed (by stamp, from its log); the others it dropped (queue 1).
   const std::vector<double>* processed = nullptr;
+  /// For each, the newest odometry stamp the node had then (its log): the offline pipeline gets
+  /// the odometry up to it before the cloud, so that a cloud the node took before the odometry
+  /// after it had arrived (its ~max_odometry_gap wait ran out) meets the same poses offline.
+  const std::vector<double>* odometry_until = nullptr;
+  std::deque<ros::OdometrySample> pending;
   std::vector<double> offline_ms;
   std::map<std::string, ros::FrameTransform> transforms;
   bool mounted = false;
@@ -150,10 +163,14 @@ struct Collected final : ros::BagHandler {
       pipeline->set_mount(*mount);
       mounted = true;
     }
-    if (processed != nullptr && std::none_of(processed->begin(), processed->end(), [&](double t) {
-          return std::abs(t - cloud.t_stamp_s) < 5e-10;
-        })) {
-      return;  // the node dropped it: so does the offline run
+    const auto taken = std::find_if(processed->begin(), processed->end(), [&](double t) {
+      return std::abs(t - cloud.t_stamp_s) < 5e-10;
+    });
+    if (taken == processed->end()) return;  // the node dropped it: so does the offline run
+    const double until = (*odometry_until)[static_cast<std::size_t>(taken - processed->begin())];
+    while (!pending.empty() && pending.front().t_s <= until + 5e-10) {
+      pipeline->on_odometry(pending.front());
+      pending.pop_front();
     }
     const auto start = Clock::now();
     const ros::FrameResult result = pipeline->on_cloud(cloud);
@@ -164,7 +181,7 @@ struct Collected final : ros::BagHandler {
   }
   void on_odometry(const ros::OdometrySample& pose, const std::string&) override {
     if (pipeline != nullptr) {
-      pipeline->on_odometry(pose);
+      pending.push_back(pose);
     } else {
       poses.push_back(pose);
     }
@@ -237,7 +254,7 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
 
   // WHEN the node runs and the bag is played to it, its setpoints recorded
   const std::string node_log = dir + "/node.log";
-  Child node({INTERCEPT_NODE, "_log_frames:=true"}, node_log);
+  Child node({INTERCEPT_NODE, "_log_frames:=true", "_realtime_priority:=10"}, node_log);
   const std::string recorded = dir + "/setpoints.bag";
   Child record({"rosbag", "record", "-O", recorded, "/mavros/setpoint_position/local"},
                dir + "/record.log");
@@ -260,12 +277,18 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
   const std::string log = slurp(node_log);
   const std::regex line("frame stamp=([0-9.]+) status=([a-z-]+) ([^\\n]*)");
   const std::regex pair("([a-z]+)_ms=([0-9.]+)");
-  std::vector<double> stamps;
+  const std::regex odometry("odometry=([0-9.]+)");
+  std::vector<double> stamps, odometry_stamps;
+  std::map<double, std::string> frame_lines;            // by stamp, for the messages
   std::map<std::string, std::vector<double>> times_ms;  // processing, cpu, convert, ... [ms]
   for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator();
        ++it) {
     stamps.push_back(std::stod((*it)[1]));
     const std::string rest = (*it)[3];
+    std::smatch newest;
+    ASSERT_TRUE(std::regex_search(rest, newest, odometry)) << it->str();
+    odometry_stamps.push_back(std::stod(newest[1]));
+    frame_lines[stamps.back()] = it->str();
     for (auto p = std::sregex_iterator(rest.begin(), rest.end(), pair); p != std::sregex_iterator();
          ++p) {
       times_ms[(*p)[1]].push_back(std::stod((*p)[2]));
@@ -280,6 +303,7 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
   Collected offline;
   offline.pipeline = &pipeline;
   offline.processed = &stamps;
+  offline.odometry_until = &odometry_stamps;
   ros::open_bag_reader(sim_bag)->read("/camera/depth/color/points", "/mavros/local_position/odom",
                                       true, offline);
   ASSERT_GT(offline.setpoints.size(), 10u);
@@ -294,7 +318,9 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
     ASSERT_NE(it, offline.setpoints.end()) << "a setpoint at a stamp the bag has no cloud for";
     const double d = (setpoint.p_world - it->second.p_world).norm();
     worst = std::max(worst, d);
-    EXPECT_LE(d, 1e-9) << "cloud at " << setpoint.t_s;
+    const auto node_line = frame_lines.lower_bound(setpoint.t_s - 5e-10);
+    EXPECT_LE(d, 1e-9) << "cloud at " << setpoint.t_s << ": "
+                       << (node_line != frame_lines.end() ? node_line->second : "");
     const double yaw = 2.0 * std::atan2(setpoint.q_world_body.z(), setpoint.q_world_body.w());
     EXPECT_NEAR(std::remainder(yaw - it->second.yaw_rad, 2.0 * M_PI), 0.0, 1e-9)
         << "cloud at " << setpoint.t_s;
@@ -317,18 +343,24 @@ TEST(InterceptNode, SetpointsEqualTheOfflinePipelineOnAPrivateLoopbackMaster) {
     std::printf("[ node ] %-10s per 640x480 cloud [ms]: median %.3f, p99 %.3f, max %.3f\n", name,
                 quantile(v, 0.5), quantile(v, 0.99), quantile(v, 1.0));
   }
-  // The slow frames (over twice the median) in full, with their place in the sequence.
+  // THEN every cloud is processed within the 5 ms: wall-clock (start of processing to
+  // the last message published) and the callback thread's CPU time, every frame. The node runs
+  // with ~realtime_priority 10 (SCHED_FIFO for its callback thread), as on a vehicle's shared
+  // companion computer: without it, on this two-core machine with other builds running (load
+  // 6-8), the wall-clock maximum was 12-25 ms while the CPU time stayed under 1.8 ms (the
+  // scheduler, not the node: the spikes fell in stages that do no work, README "On a vehicle").
   const double median_ms = quantile(ms, 0.5);
   std::size_t index = 0;
   for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator();
        ++it, ++index) {
-    if (ms[index] > 2.0 * median_ms) {
+    EXPECT_LE(ms[index], 5.0) << "wall-clock processing time [ms] of frame " << index << ": "
+                              << it->str();
+    EXPECT_LE(times_ms["cpu"][index], 5.0)
+        << "CPU time [ms] of frame " << index << ": " << it->str();
+    if (ms[index] > 2.0 * median_ms) {  // the slow frames in full, for the record
       std::printf("[ node ] slow frame %zu: %s\n", index, it->str().c_str());
     }
   }
-  std::vector<double> sorted = ms;
-  std::sort(sorted.begin(), sorted.end());
-  EXPECT_LE(sorted[sorted.size() / 2], 15.0) << "median processing time per cloud [ms]";
 }
 
 }  // namespace

@@ -28,7 +28,12 @@
 #include <std_msgs/Float64.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -285,18 +290,20 @@ class InterceptNode {
     if (log_frames_) {
       // One line per cloud for tests and tuning (ROS_INFO's output is buffered by rosconsole):
       // wall-clock and thread CPU time of the whole processing, then the stages' wall-clock
-      // times (the PointCloud2 view and mount, the pipeline's five, the publishing).
+      // times (the PointCloud2 view and mount, the pipeline's five, the publishing), and the
+      // newest odometry stamp the node had (an offline run fed the same odometry gets the same).
       const auto ms = [](std::chrono::steady_clock::duration d) {
         return std::chrono::duration<double, std::milli>(d).count();
       };
       ROS_INFO(
           "frame stamp=%.9f status=%s detected=%d setpoint=%d processing_ms=%.3f cpu_ms=%.3f "
           "convert_ms=%.3f decode_ms=%.3f detect_ms=%.3f update_ms=%.3f predict_ms=%.3f "
-          "plan_ms=%.3f publish_ms=%.3f path=%zu waited_ms=%.3f dropped=%d",
+          "plan_ms=%.3f publish_ms=%.3f path=%zu waited_ms=%.3f dropped=%d odometry=%.9f",
           message->header.stamp.toSec(), frame.status.c_str(), frame.detected ? 1 : 0,
           frame.has_setpoint ? 1 : 0, 1e3 * seconds, 1e3 * cpu_seconds, ms(converted - start),
           1e3 * frame.decode_s, 1e3 * frame.detect_s, 1e3 * frame.update_s, 1e3 * frame.predict_s,
-          1e3 * frame.plan_s, ms(end - processed), frame.path.size(), 1e3 * waited, dropped_);
+          1e3 * frame.plan_s, ms(end - processed), frame.path.size(), 1e3 * waited, dropped_,
+          newest_odometry_.toSec());
     } else {
       ROS_DEBUG_THROTTLE(1.0, "intercept_node: %s, %.2f ms", frame.status.c_str(), 1e3 * seconds);
     }
@@ -344,6 +351,24 @@ int main(int argc, char** argv) {
   try {
     node = std::make_unique<intercept::ros::InterceptNode>(
         nh, private_nh, intercept::ros::read_settings(private_nh));
+    // ~realtime_priority: SCHED_FIFO for this thread, the one ros::spin() runs every callback on
+    // (roscpp's network threads, started with the NodeHandle, keep the default policy).
+    if (const auto priority = intercept::ros::int_param(private_nh, "realtime_priority")) {
+      if (*priority < 0 || *priority > 99) {
+        throw intercept::Error("~realtime_priority must be 0 (off) or 1..99 (SCHED_FIFO), got " +
+                               std::to_string(*priority));
+      }
+      if (*priority > 0) {
+        sched_param param{};
+        param.sched_priority = *priority;
+        const int error = ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &param);
+        if (error != 0) {
+          throw intercept::Error("~realtime_priority: SCHED_FIFO priority " +
+                                 std::to_string(*priority) + ": " + std::strerror(error));
+        }
+        ROS_INFO("intercept_node: callbacks at SCHED_FIFO priority %d", *priority);
+      }
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;
