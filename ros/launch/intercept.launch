@@ -13,6 +13,8 @@
   <!-- X,Y,Z,QX,QY,QZ,QW of the camera optical frame in the body frame; empty: from /tf_static -->
   <arg name="extrinsics" default=""/>
   <arg name="detector_config" default=""/>
+  <!-- SCHED_FIFO priority of the node's callback thread, 0: off (needs CAP_SYS_NICE or root) -->
+  <arg name="realtime_priority" default="0"/>
 
   <node name="intercept_node" pkg="intercept_ros" type="intercept_node" output="screen"
         required="true">
@@ -25,6 +27,7 @@
     <param name="planner" value="$(arg planner)"/>
     <param name="detector_config" value="$(arg detector_config)"/>
     <param name="extrinsics" value="$(arg extrinsics)" unless="$(eval extrinsics == '')"/>
+    <param name="realtime_priority" value="$(arg realtime_priority)"/>
     <!-- The detector's thresholds and the UAV's limits (PX4's MPC_*), library defaults:
     <rosparam param="detection/rgb_min">[190, 60, 0]</rosparam>
     <rosparam param="detection/rgb_max">[255, 190, 110]</rosparam>
@@ -35,6 +38,15 @@
     <param name="uav/max_speed_up" value="3.0"/>
     <param name="uav/max_speed_down" value="1.5"/>
     <param name="uav/max_tilt_deg" value="45"/>
+    <param name="catch_radius" value="0.2"/>
+    The camera's intrinsics for the image observation (cat-mouse-yaw); the sim's camera by
+    default; a RealSense's from its camera_info K = [fx 0 cx; 0 fy cy; 0 0 1]:
+    <param name="camera/width" value="640"/>
+    <param name="camera/height" value="480"/>
+    <param name="camera/fx" value="554.38"/>
+    <param name="camera/fy" value="554.38"/>
+    <param name="camera/cx" value="320"/>
+    <param name="camera/cy" value="240"/>
     -->
   </node>
 </launch>

@@ -11,12 +11,20 @@
 //                     geometry_msgs/PoseWithCovarianceStamped (position block), with an estimate;
 //   ~predicted_path   nav_msgs/Path, with a prediction;
 //   ~processing_time  std_msgs/Float64: the node's own time per cloud [s], from the start of its
-//                     processing to the last message published.
+//                     processing to the last message published (wall-clock, steady_clock);
+//   ~processing_cpu_time  the same span in the callback thread's CPU time [s]
+//                     (CLOCK_THREAD_CPUTIME_ID: what the node computed, without the scheduler's
+//                     preemptions).
+// ~estimate, ~estimate_covariance and ~predicted_path are built only while subscribed.
 // A cloud is processed once odometry stamped at or after it has arrived (its pose interpolated,
 // not extrapolated), or after waiting ~max_odometry_gap (default 0.05 s). The cloud
 // subscription keeps one message and the node one waiting cloud (a newer one replaces it: stale
 // frames are dropped, never queued); the callbacks do no I/O (publishing is queued by roscpp;
-// per-frame logging only with ~log_frames). Bad parameters exit 2 with the library's message.
+// per-frame logging only with ~log_frames: stage times, see process()). ~catch_radius (the
+// planners' PlannerConfig::catch_radius_m), ~camera/width, height, hfov, fx, fy, cx, cy (the
+// intrinsics behind the planners' image observation: cat-mouse-yaw yaws on it; CameraModel in
+// pipeline.hpp, defaults the sim's camera), ~realtime_priority (0 off, 1..99: SCHED_FIFO for the
+// callback thread). Bad parameters exit 2 with the library's message.
 
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseStamped.h>
