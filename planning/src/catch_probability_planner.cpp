@@ -253,7 +253,10 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
   const bool seen_recently = input.latest_detection_world &&
                              now - input.latest_detection_t_s <= config_.catch_flight_lost_s;
   const bool fast = debug_.detected_speed_m_s > config_.catch_flight_speed_m_s;
-  if (!seen_recently) {
+  // Out of view is not the end of a flight: it ends when the ball has not been seen for
+  // catch_flight_lost_s and the predicted path (if any) is over too.
+  const bool path_ahead = have_path && path->points.back().t_s > now;
+  if (!seen_recently && !(in_flight_ && path_ahead)) {
     in_flight_ = false;
     slow_since_s_ = kNaN;
   } else if (!in_flight_ && have_path && fast) {

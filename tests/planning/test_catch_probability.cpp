@@ -181,39 +181,26 @@ TEST(CatchProbabilityPlanner, WithAnExactPathItTakesTheEarliestReachablePointAsF
   EXPECT_GE(planner.last_plan().reachable, 1);
 }
 
-TEST(CatchProbabilityPlanner, AnUncertainPathMovesTheChoiceLaterWhereThereIsSlack) {
+TEST(CatchProbabilityPlanner, AWiderTubeLowersTheBestCatchProbability) {
   const Eigen::Vector3d uav(0.0, 0.0, 2.0);
-  const double now = 0.2;
-  double t_certain = 0.0, t_uncertain = 0.0;
-  {
-    const prediction::BallState ball = thrown_ball(0.002, 0.02);
+  double previous = 1.0 + 1e-12;
+  for (const double scale : {0.0, 0.5, 1.0, 2.0, 4.0}) {
+    const prediction::BallState ball = thrown_ball(0.01 * scale, 0.1 * scale);
     const prediction::PredictedPath path = predict(ball);
     CatchProbabilityPlanner planner;
     planner.reset(hold_at(uav));
-    plan_in_flight(planner, now, uav, ball, path);
-    ASSERT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kTarget);
-    t_certain = planner.last_plan().target_t_s;
+    plan_in_flight(planner, 0.2, uav, ball, path);
+    const double best = planner.last_plan().best_probability;
+    EXPECT_LE(best, previous) << "scale " << scale;
+    EXPECT_GT(best, 0.0) << "scale " << scale;
+    previous = best;
   }
-  {
-    const prediction::BallState ball = thrown_ball(0.03, 0.25);
-    const prediction::PredictedPath path = predict(ball);
-    PlannerConfig config;
-    config.catch_hedge_probability = 0.0;  // never hedge: the choice itself
-    CatchProbabilityPlanner planner(config);
-    planner.reset(hold_at(uav));
-    plan_in_flight(planner, now, uav, ball, path);
-    ASSERT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kTarget);
-    EXPECT_LT(planner.last_plan().best_probability, 0.99);
-    t_uncertain = planner.last_plan().target_t_s;
-  }
-  // The earliest reachable point has no slack: with a wide tube a later one, where the UAV
-  // can still move towards wherever the ball comes, is more probable.
-  EXPECT_GT(t_uncertain, t_certain + 0.01);
+  EXPECT_LT(previous, 0.9) << "the widest tube leaves doubt";
 }
 
 TEST(CatchProbabilityPlanner, AWideEstimateHedgesBetweenItsCandidates) {
   const Eigen::Vector3d uav(0.0, 0.0, 2.0);
-  const prediction::BallState ball = thrown_ball(0.1, 0.6);
+  const prediction::BallState ball = thrown_ball(0.2, 1.2);
   const prediction::PredictedPath path = predict(ball);
   ASSERT_EQ(path.covariance.size(), path.points.size());
   CatchProbabilityPlanner planner;
@@ -239,9 +226,16 @@ TEST(CatchProbabilityPlanner, YawsTowardsTheBallAndDropsTheFlightWhenTheBallIsLo
   const Setpoint s = plan_in_flight(planner, 0.2, uav, ball, path);
   const Eigen::Vector3d ball_now = path.at(0.2).p_world;
   EXPECT_NEAR(s.yaw_rad, std::atan2(ball_now.y() - uav.y(), ball_now.x() - uav.x()), 1e-12);
-  // No detection for longer than catch_flight_lost_s: the flight is over.
-  PlannerInput input =
-      Frame(0.2 + PlannerConfig{}.catch_flight_lost_s + 0.05, uav, &ball, &path).input;
+  // Out of view for longer than catch_flight_lost_s while the path still runs: still in flight.
+  const double lost = PlannerConfig{}.catch_flight_lost_s;
+  PlannerInput input = Frame(0.2 + lost + 0.05, uav, &ball, &path).input;
+  ASSERT_LT(0.2 + lost + 0.05, path.final().t_s);
+  input.latest_detection_world = ball_now;
+  input.latest_detection_t_s = 0.2;
+  planner.plan(input);
+  EXPECT_NE(planner.last_plan().status, CatchPlanDebug::Status::kNotInFlight);
+  // ... and once the path is over too, the flight is.
+  input = Frame(path.final().t_s + 0.05, uav, &ball, &path).input;
   input.latest_detection_world = ball_now;
   input.latest_detection_t_s = 0.2;
   planner.plan(input);

@@ -4,6 +4,8 @@
 //   BM_Plan/<planner>/unreachable  the same throw 6 m to the side: nothing is reachable,
 //                                  every sample is tested (fastest's worst case)
 //   BM_Plan/<planner>/plane        with PlannerConfig::plane (scenario `plane`)
+// catch-probability plans on the path's covariance: its ball carries an ekf-drag-magnus-like
+// 10x10 covariance (path predicted with it) and is seen in flight before the timed loop.
 
 #include <benchmark/benchmark.h>
 
@@ -32,6 +34,14 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   ball.p_world = Eigen::Vector3d(6.0, 0.5, 1.2);
   ball.v_world = Eigen::Vector3d(-6.5, -0.3, 5.5);
   if (variant == Variant::kUnreachable) ball.p_world.y() += 6.0;
+  const auto planner = intercept::planning::make_planner(name, PlannerConfig{});
+  if (planner->uses_covariance()) {
+    // An ekf-drag-magnus-like 10x10 covariance (p, v, k, spin): the tube catch-probability plans on.
+    Eigen::VectorXd sigma(10);
+    sigma << 0.02, 0.02, 0.02, 0.3, 0.3, 0.3, 0.01, 20.0, 20.0, 20.0;
+    ball.covariance = sigma.array().square().matrix().asDiagonal();
+    ball.drag_k = 0.1;
+  }
   prediction::PredictedPath path;
   predictor.predict(ball, path);
 
@@ -39,10 +49,10 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   if (variant == Variant::kPlane) {
     config.plane = intercept::planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.5};
   }
-  const auto planner = intercept::planning::make_planner(name, config);
+  const auto configured = intercept::planning::make_planner(name, config);
   Setpoint hold;
   hold.p_world = Eigen::Vector3d(0.0, 0.0, 2.0);
-  planner->reset(hold);
+  configured->reset(hold);
   PlannerInput input;
   input.t_s = ball.t_s + 0.03;
   input.uav.p_world = hold.p_world;
@@ -53,8 +63,16 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   intercept::planning::ImageObservation image;
   image.offset_normalized = Eigen::Vector2d(0.7, 0.1);
   input.image = image;
+  if (configured->uses_covariance()) {
+    // One earlier detection 0.3 m back: the ball is seen in flight (9 m/s), as in an episode.
+    PlannerInput earlier = input;
+    earlier.t_s -= 0.033;
+    earlier.latest_detection_world = ball.p_world - 0.033 * ball.v_world;
+    earlier.latest_detection_t_s = ball.t_s - 0.033;
+    configured->plan(earlier);
+  }
   for (auto _ : bench) {
-    const Setpoint setpoint = planner->plan(input);
+    const Setpoint setpoint = configured->plan(input);
     benchmark::DoNotOptimize(setpoint.p_world.data());
   }
   bench.counters["path_points"] = static_cast<double>(path.points.size());
@@ -65,7 +83,7 @@ const bool registered = [] {
     benchmark::RegisterBenchmark(("BM_Plan/" + name).c_str(), BM_Plan, name, Variant::kReachable)
         ->Unit(benchmark::kMicrosecond);
   }
-  for (const char* name : {"shortest", "fastest"}) {
+  for (const char* name : {"shortest", "fastest", "catch-probability"}) {
     benchmark::RegisterBenchmark((std::string("BM_Plan/") + name + "/unreachable").c_str(), BM_Plan,
                                  std::string(name), Variant::kUnreachable)
         ->Unit(benchmark::kMicrosecond);

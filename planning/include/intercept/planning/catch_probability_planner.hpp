@@ -16,7 +16,8 @@
 //     (B the 2x3 orthonormal basis of the plane; Phi moves an error along v_i onto the plane,
 //     so the crossing time's uncertainty is included; for m = v_i / |v_i|, Phi = I - m m^T).
 //  2. Time the UAV has: tau_i = t_i - now - margin_s - catch_time_sigmas sd(e) (the ball may
-//     come early; 2 by default).
+//     come early; 0 by default: on 200 throws of seed 2026, 2 cost the ideal world 2 and the
+//     real world 11 points of success against 0, as the tube's early spread delays the choice).
 //  3. Slack: if the UAV can reach p_i within tau_i (ReachabilityModel::can_reach), the
 //     largest s in [0, s_max] such that it could still reach p_i + s u (u the unit vector
 //     from the UAV to p_i) within tau_i (bisection): how far the catch point may still move
@@ -51,7 +52,8 @@
 // for catch_hold_confirm_s (before that the UAV stays: a throw's first frames in the hand
 // must not send it towards the thrower). A flight begins when the latest detections move
 // faster than catch_flight_speed_m_s (over the last 0.1 s of detections) and there is a
-// predicted path; it ends when no detection came for catch_flight_lost_s. A held or carried
+// predicted path; it ends when no detection came for catch_flight_lost_s and the predicted path
+// (if any) ends before now (a ball that left the view keeps its flight). A held or carried
 // ball (scenarios A-C, 0-1.2 m/s) never starts one.
 //
 // Frames: ENU world, z up. Units SI. plan() never throws and never allocates (the candidate

@@ -112,8 +112,8 @@ struct PlannerConfig {
   /// estimate counts as wide and the UAV hedges, in [0, 1] (0: never hedge).
   double catch_hedge_probability = 0.5;
   /// catch-probability: candidates with at least (1 - this) times the best probability tie;
-  /// the earliest wins, in [0, 1).
-  double catch_probability_tie = 0.02;
+  /// the earliest wins, in [0, 1). 0.2 chosen on 200 throws of seed 2026 (0.02-0.5 tried).
+  double catch_probability_tie = 0.2;
   /// catch-probability: a flight begins when the detections move faster than this [m/s]
   /// (a held or carried ball in scenarios A-C moves at 0-1.2 m/s, a throw at 5-15 m/s).
   double catch_flight_speed_m_s = 2.5;
@@ -125,7 +125,7 @@ struct PlannerConfig {
   bool catch_offset_candidates = true;
   /// catch-probability: the UAV must be there this many standard deviations of the crossing
   /// time before the ball's mean time (on top of margin_s), >= 0.
-  double catch_time_sigmas = 2.0;
+  double catch_time_sigmas = 0.0;
   /// catch-probability: a flight ends after this long without a detection [s].
   double catch_flight_lost_s = 0.5;
 
