@@ -1,5 +1,6 @@
 intercept_add_module(planning SOURCES
   src/reachability.cpp
+  src/reference_tracker.cpp
   src/planner_config.cpp
   src/hover_planner.cpp
   src/cat_mouse_planner.cpp

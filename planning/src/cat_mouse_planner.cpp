@@ -10,7 +10,7 @@ namespace intercept::planning {
 CatMousePlanner::CatMousePlanner(const PlannerConfig& config, bool yaw_to_ball)
     : config_((config.validate(), config)),
       feedforward_(config.feedforward.value_or(Feedforward::kNone)),
-      tracker_(std::make_unique<detail::ReferenceTracker>(config)),
+      tracker_(std::make_unique<ReferenceTracker>(config)),
       yaw_to_ball_(yaw_to_ball) {}
 
 CatMousePlanner::~CatMousePlanner() = default;

@@ -39,7 +39,7 @@ PredictionPlanner::PredictionPlanner(Mode mode, const PlannerConfig& config)
       config_(config),
       reach_((config.validate(), config.reach)),
       feedforward_(config.feedforward.value_or(Feedforward::kTracking)),
-      tracker_(std::make_unique<detail::ReferenceTracker>(config)) {
+      tracker_(std::make_unique<ReferenceTracker>(config)) {
   if (config_.plane) {
     const double n = config_.plane->normal.norm();
     plane_normal_ = config_.plane->normal / n;

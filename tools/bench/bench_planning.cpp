@@ -4,12 +4,20 @@
 //   BM_Plan/<planner>/unreachable  the same throw 6 m to the side: nothing is reachable,
 //                                  every sample is tested (fastest's worst case)
 //   BM_Plan/<planner>/plane        with PlannerConfig::plane (scenario `plane`)
+// Reachability benchmarks: one call on 256 random (UAV state, point) pairs in turn (positions
+// within 8 m, velocities within 6 m/s horizontally and 2 m/s vertically), the planners' model.
+//   BM_ReachCanReach   can_reach at the pair's own min_time (the test every candidate gets)
+//   BM_ReachMinTime    min_time
+//   BM_ReachProfile    profile (what the reference tracker plans every frame)
 
 #include <benchmark/benchmark.h>
 
+#include <random>
 #include <string>
+#include <vector>
 
 #include "intercept/planning/planner.hpp"
+#include "intercept/planning/reachability.hpp"
 #include "intercept/prediction/predictor.hpp"
 
 namespace {
@@ -59,6 +67,58 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   }
   bench.counters["path_points"] = static_cast<double>(path.points.size());
 }
+
+struct ReachCase {
+  Eigen::Vector3d p, v, q;
+  double t;
+};
+
+std::vector<ReachCase> reach_cases(const intercept::planning::ReachabilityModel& model) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> pos(-8.0, 8.0), vel(-6.0, 6.0), vz(-2.0, 2.0);
+  std::vector<ReachCase> cases(256);
+  for (ReachCase& c : cases) {
+    c.p = Eigen::Vector3d(pos(rng), pos(rng), 2.0 + 0.2 * pos(rng));
+    c.v = Eigen::Vector3d(vel(rng), vel(rng), vz(rng));
+    c.q = Eigen::Vector3d(pos(rng), pos(rng), 2.0 + 0.2 * pos(rng));
+    c.t = model.min_time(c.p, c.v, c.q);
+  }
+  return cases;
+}
+
+void BM_ReachCanReach(benchmark::State& bench) {
+  const intercept::planning::ReachabilityModel model;
+  const std::vector<ReachCase> cases = reach_cases(model);
+  std::size_t i = 0;
+  for (auto _ : bench) {
+    const ReachCase& c = cases[i++ & 255];
+    benchmark::DoNotOptimize(model.can_reach(c.p, c.v, c.q, c.t));
+  }
+}
+BENCHMARK(BM_ReachCanReach);
+
+void BM_ReachMinTime(benchmark::State& bench) {
+  const intercept::planning::ReachabilityModel model;
+  const std::vector<ReachCase> cases = reach_cases(model);
+  std::size_t i = 0;
+  for (auto _ : bench) {
+    const ReachCase& c = cases[i++ & 255];
+    benchmark::DoNotOptimize(model.min_time(c.p, c.v, c.q));
+  }
+}
+BENCHMARK(BM_ReachMinTime);
+
+void BM_ReachProfile(benchmark::State& bench) {
+  const intercept::planning::ReachabilityModel model;
+  const std::vector<ReachCase> cases = reach_cases(model);
+  std::size_t i = 0;
+  for (auto _ : bench) {
+    const ReachCase& c = cases[i++ & 255];
+    const intercept::planning::ReachProfile profile = model.profile(c.p, c.v, c.q);
+    benchmark::DoNotOptimize(profile.time_s);
+  }
+}
+BENCHMARK(BM_ReachProfile);
 
 const bool registered = [] {
   for (const auto& name : intercept::planning::planner_names()) {

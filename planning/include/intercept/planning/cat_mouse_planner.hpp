@@ -17,9 +17,7 @@
 #include "intercept/planning/planner_config.hpp"
 
 namespace intercept::planning {
-namespace detail {
 class ReferenceTracker;
-}
 
 class CatMousePlanner final : public Planner {
  public:
@@ -34,7 +32,7 @@ class CatMousePlanner final : public Planner {
  private:
   PlannerConfig config_;
   Feedforward feedforward_;
-  std::unique_ptr<detail::ReferenceTracker> tracker_;  ///< allocated once, at construction
+  std::unique_ptr<ReferenceTracker> tracker_;  ///< allocated once, at construction
   bool yaw_to_ball_;
   Setpoint hold_;
   bool has_hold_ = false;

@@ -29,9 +29,7 @@
 #include "intercept/planning/reachability.hpp"
 
 namespace intercept::planning {
-namespace detail {
 class ReferenceTracker;
-}
 
 /// What the last plan() did (for logs and tests).
 struct PlanDebug {
@@ -78,7 +76,7 @@ class PredictionPlanner final : public Planner {
   PlannerConfig config_;
   ReachabilityModel reach_;
   Feedforward feedforward_;
-  std::unique_ptr<detail::ReferenceTracker> tracker_;        ///< allocated once, at construction
+  std::unique_ptr<ReferenceTracker> tracker_;                ///< allocated once, at construction
   Eigen::Vector3d plane_normal_ = Eigen::Vector3d::UnitX();  ///< unit (with config_.plane)
   double plane_offset_m_ = 0.0;
   Setpoint hold_;
