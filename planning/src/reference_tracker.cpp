@@ -31,6 +31,7 @@ void ReferenceTracker::apply(Feedforward mode, double now, const UavState& uav,
     return;
   }
   Eigen::Vector3d p_ref = uav.p_world, v_ref = uav.v_world;
+  bool resynced = !active_;
   if (active_) {
     profile_.sample(now - t0_, &p_ref, &v_ref, nullptr);
     if (!p_ref.allFinite() || !v_ref.allFinite() ||
@@ -38,15 +39,23 @@ void ReferenceTracker::apply(Feedforward mode, double now, const UavState& uav,
         (v_ref - uav.v_world).norm() > config_.feedforward_resync_m_s) {
       p_ref = uav.p_world;
       v_ref = uav.v_world;
+      resynced = true;
     }
   }
-  profile_ = model_.profile(p_ref, v_ref, setpoint.p_world);
-  t0_ = now;
+  // The same target, the reference on track: keep the profile (replanning a split 2-D profile
+  // from its own state is not time-consistent, the remaining time would slip).
+  const bool keep = active_ && !resynced && setpoint.p_world == target_;
+  if (!keep) {
+    profile_ = model_.profile(p_ref, v_ref, setpoint.p_world);
+    t0_ = now;
+    target_ = setpoint.p_world;
+  }
   active_ = std::isfinite(profile_.time_s);
   if (!active_) return;
   Eigen::Vector3d p_c, v_c, a_c;
-  profile_.sample(config_.feedforward_lookahead_s, &p_c, &v_c, nullptr);
-  profile_.sample(config_.feedforward_acceleration_lead_s, nullptr, nullptr, &a_c);
+  const double t = now - t0_;
+  profile_.sample(t + config_.feedforward_lookahead_s, &p_c, &v_c, nullptr);
+  profile_.sample(t + config_.feedforward_acceleration_lead_s, nullptr, nullptr, &a_c);
   Eigen::Vector3d v_ff = v_c;
   if (mode == Feedforward::kTracking) {
     const Eigen::Vector3d gain(config_.controller_xy_p, config_.controller_xy_p,

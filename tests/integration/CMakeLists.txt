@@ -9,3 +9,9 @@ intercept_add_test_suite(intercept_campaign_tests SOURCES
   test_real_world.cpp
   LIBS intercept::sim
   LABEL campaign)
+# The reach model against the sim's closed loop: 500 flights to a point at 1 kHz (~10-60 s in
+# Release), run by the normal suite, not under the sanitizers (label campaign).
+intercept_add_test_suite(intercept_reach_model_tests SOURCES
+  test_reach_model.cpp
+  LIBS intercept::sim
+  LABEL campaign)

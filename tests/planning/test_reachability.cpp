@@ -1,6 +1,7 @@
 // UavLimits and the reachability model: the minimum time to come to rest at a
-// point, checked against closed forms (NOTES.md's rest-to-rest formula and its
-// extensions to an initial velocity), and the paper's constant-speed model.
+// point, checked against closed forms without drag (NOTES.md's rest-to-rest formula
+// and its extensions to an initial velocity), against an independent integration of
+// the drag, and the paper's constant-speed model.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -22,10 +23,59 @@ double notes_rest_to_rest(double d, double a, double v) {
   return d <= v * v / a ? 2.0 * std::sqrt(d / a) : d / v + v / a;
 }
 
+// The drag-free closed forms: no latency, no drag.
 ReachabilityOptions without_latency() {
   ReachabilityOptions options;
   options.limits.response_latency_s = 0.0;
+  options.limits.linear_drag_per_s = 0.0;
   return options;
+}
+
+ReachabilityOptions with_drag(double c) {
+  ReachabilityOptions options;
+  options.limits.response_latency_s = 0.0;
+  options.limits.linear_drag_per_s = c;
+  return options;
+}
+
+// Independent check of a 1-D rest-to-rest time with drag: RK4 (dt 1e-4 s) of dv/dt = u - c v,
+// accelerating at a for t1 then braking at a until at rest; t1 by bisection so that it stops
+// at d (no speed limit reached). Returns t1 + the braking time.
+double integrated_rest_to_rest(double d, double a, double c) {
+  const double dt = 1e-4;
+  const auto stop_point = [&](double t1, double* t_total) {
+    double x = 0.0, v = 0.0, t = 0.0;
+    const auto step = [&](double u, double h) {
+      const auto f = [&](double vv) { return u - c * vv; };
+      const double k1 = f(v), k2 = f(v + 0.5 * h * k1), k3 = f(v + 0.5 * h * k2),
+                   k4 = f(v + h * k3);
+      x += h * (v + h * (k1 + k2 + k3) / 6.0);
+      v += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0;
+      t += h;
+    };
+    while (t + dt <= t1) step(a, dt);
+    step(a, t1 - t);
+    // Brake until v reaches 0 (the last step cut to land on it).
+    while (v > 0.0) {
+      const double v_before = v, x_before = x, t_before = t;
+      step(-a, dt);
+      if (v <= 0.0) {
+        const double f = v_before / (v_before - v);
+        x = x_before + f * (x - x_before);
+        t = t_before + f * dt;
+        v = 0.0;
+      }
+    }
+    *t_total = t;
+    return x;
+  };
+  double lo = 0.0, hi = 20.0, t_total = 0.0;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (stop_point(mid, &t_total) < d ? lo : hi) = mid;
+  }
+  stop_point(0.5 * (lo + hi), &t_total);
+  return t_total;
 }
 
 const Eigen::Vector3d kStart(1.0, -2.0, 2.0);
@@ -41,13 +91,38 @@ TEST(UavLimits, DefaultsArePx4sAndTheTiltCapsTheAcceleration) {
   EXPECT_EQ(limits.max_acceleration_down_m_s2, 3.0);
   EXPECT_NEAR(limits.max_yaw_rate_rad_s, 60.0 * std::numbers::pi / 180.0, 1e-12);
   EXPECT_NEAR(limits.response_latency_s, 0.1, 1e-12);
-  // g tan 45 deg = 9.81 > 5: MPC_ACC_HOR_MAX binds; at 20 deg the tilt does.
+  // The sim's Iris: 0.2 N s/m on 1.535 kg, 28.27 N of full thrust.
+  EXPECT_NEAR(limits.linear_drag_per_s, 0.1303, 1e-4);
+  EXPECT_NEAR(limits.max_thrust_acceleration_m_s2, 18.414, 1e-3);
+  // tan 45 deg (g - 3) = 6.81 > 5: MPC_ACC_HOR_MAX binds; at 20 deg the tilt does, taken
+  // while accelerating down at the full 3 m/s^2 (the controller's F_xy <= F_z tan(tilt)).
   EXPECT_NEAR(limits.horizontal_acceleration_m_s2(), 5.0, 1e-12);
   UavLimits low_tilt;
   low_tilt.max_tilt_rad = 20.0 * std::numbers::pi / 180.0;
-  EXPECT_NEAR(low_tilt.horizontal_acceleration_m_s2(), 9.81 * std::tan(low_tilt.max_tilt_rad),
-              1e-12);
+  EXPECT_NEAR(low_tilt.horizontal_acceleration_m_s2(),
+              (9.81 - 3.0) * std::tan(low_tilt.max_tilt_rad), 1e-12);
+  // Full climb and full horizontal fit in the thrust (|(5, 13.81)| = 14.7 < 18.4): PX4's 4.
+  EXPECT_NEAR(limits.vertical_acceleration_up_m_s2(), 4.0, 1e-12);
   EXPECT_NO_THROW(limits.validate());
+}
+
+TEST(UavLimits, TheThrustIsSharedBetweenClimbAndHorizontal) {
+  UavLimits weak;
+  weak.max_thrust_acceleration_m_s2 = 14.0;  // |(5, 9.81 + a_up)| <= 14: a_up <= 3.27
+  EXPECT_NEAR(weak.vertical_acceleration_up_m_s2(), std::sqrt(14.0 * 14.0 - 25.0) - 9.81, 1e-12);
+  EXPECT_NEAR(weak.horizontal_acceleration_m_s2(), 5.0, 1e-12);
+  EXPECT_NO_THROW(weak.validate());
+  // Climbing takes longer with the weaker airframe; the horizontal is unchanged.
+  ReachabilityOptions strong_options = with_drag(0.0), weak_options = with_drag(0.0);
+  weak_options.limits = weak;
+  weak_options.limits.response_latency_s = 0.0;
+  weak_options.limits.linear_drag_per_s = 0.0;
+  const ReachabilityModel strong(strong_options), weak_model(weak_options);
+  const Eigen::Vector3d up = kStart + Eigen::Vector3d(0, 0, 1),
+                        across = kStart + Eigen::Vector3d(3, 0, 0);
+  EXPECT_GT(weak_model.min_time(kStart, kRest, up), strong.min_time(kStart, kRest, up) + 0.02);
+  EXPECT_NEAR(weak_model.min_time(kStart, kRest, across), strong.min_time(kStart, kRest, across),
+              1e-12);
 }
 
 TEST(UavLimits, ValidateNamesTheBadField) {
@@ -68,6 +143,17 @@ TEST(UavLimits, ValidateNamesTheBadField) {
   UavLimits c;
   c.response_latency_s = std::numeric_limits<double>::quiet_NaN();
   EXPECT_NE(message_of(c).find("response_latency_s"), std::string::npos) << message_of(c);
+  UavLimits drag;
+  drag.linear_drag_per_s = -0.1;
+  EXPECT_NE(message_of(drag).find("linear_drag_per_s"), std::string::npos) << message_of(drag);
+  UavLimits thrust;
+  thrust.max_thrust_acceleration_m_s2 = 10.0;  // cannot climb while accelerating at 5
+  EXPECT_NE(message_of(thrust).find("max_thrust_acceleration_m_s2"), std::string::npos)
+      << message_of(thrust);
+  UavLimits down;
+  down.max_acceleration_down_m_s2 = 9.81;
+  EXPECT_NE(message_of(down).find("max_acceleration_down_m_s2"), std::string::npos)
+      << message_of(down);
   UavLimits d;
   d.max_horizontal_acceleration_m_s2 = 0.0;
   EXPECT_THROW(ReachabilityModel(ReachabilityOptions{ReachModelKind::kBangCoastBang, d, 5.0}),
@@ -101,7 +187,7 @@ TEST(Reachability, RestToRestMatchesTheNotesFormulaInBothRegimes) {
 TEST(Reachability, TheLatencyIsAddedFromRest) {
   ReachabilityOptions options;  // latency 0.1 s
   const ReachabilityModel model(options);
-  const ReachabilityModel instant(without_latency());
+  const ReachabilityModel instant(with_drag(options.limits.linear_drag_per_s));
   const Eigen::Vector3d target = kStart + Eigen::Vector3d(3, -1, 0.5);
   EXPECT_NEAR(model.min_time(kStart, kRest, target), instant.min_time(kStart, kRest, target) + 0.1,
               1e-9);
@@ -235,6 +321,86 @@ TEST(Reachability, TheProfileEndsAtRestOnTheTargetWithinTheLimits) {
       ASSERT_LE(v_t.z(), std::max(limits.max_speed_up_m_s, v.z()) + 1e-9) << i;
       ASSERT_GE(v_t.z(), std::min(-limits.max_speed_down_m_s, v.z()) - 1e-9) << i;
     }
+  }
+}
+
+TEST(Reachability, DragSlowsRestToRestAsAnIndependentIntegrationDoes) {
+  const double c = 0.2 / 1.535;
+  const ReachabilityModel model(with_drag(c));
+  const ReachabilityModel drag_free(without_latency());
+  // Below the 12 m/s limit (no coast): against RK4 of dv/dt = +-5 - c v.
+  for (const double d : {0.3, 1.0, 3.0, 8.0, 20.0}) {
+    const Eigen::Vector3d target = kStart + Eigen::Vector3d(d, 0, 0);
+    const double t = model.min_time(kStart, kRest, target);
+    EXPECT_NEAR(t, integrated_rest_to_rest(d, 5.0, c), 2e-4) << d;
+    EXPECT_GT(t, drag_free.min_time(kStart, kRest, target)) << d;
+  }
+  // 8 m: 2.530 s without drag (2 sqrt(8 / 5)), 2.536 s with it: the drag slows the
+  // acceleration and helps the braking nearly as much.
+  EXPECT_NEAR(model.min_time(kStart, kRest, kStart + Eigen::Vector3d(8, 0, 0)), 2.5356, 1e-4);
+  // A vanishing drag gives the drag-free times (the closed forms stay exact as c -> 0).
+  const ReachabilityModel tiny(with_drag(1e-12));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> pos(-8.0, 8.0), vel(-6.0, 6.0), vz(-2.0, 2.0);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d v(vel(rng), vel(rng), vz(rng));
+    const Eigen::Vector3d q = kStart + Eigen::Vector3d(pos(rng), pos(rng), 0.2 * pos(rng));
+    EXPECT_NEAR(tiny.min_time(kStart, v, q), drag_free.min_time(kStart, v, q), 1e-8) << i;
+  }
+}
+
+TEST(Reachability, CoastingAtTheSpeedLimitCostsThrustAgainstTheDrag) {
+  // 100 m: coasts at 12 m/s; holding it costs c vm = 1.56 m/s^2 of the 5.
+  const double c = 0.2 / 1.535;
+  const ReachabilityModel model(with_drag(c));
+  const ReachProfile profile = model.profile(kStart, kRest, kStart + Eigen::Vector3d(100, 0, 0));
+  ASSERT_GT(profile.along.t2, 1.0);
+  Eigen::Vector3d p, v, a;
+  profile.sample(profile.along.t1 + 0.5 * profile.along.t2, &p, &v, &a);
+  EXPECT_NEAR(v.x(), 12.0, 1e-9);
+  EXPECT_NEAR(a.x(), c * 12.0, 1e-9);
+  // Accelerating to 12 m/s takes (1/c) ln(5 / (5 - 12 c)) = 2.88 s (2.4 s without drag).
+  EXPECT_NEAR(profile.along.t1, std::log(5.0 / (5.0 - 12.0 * c)) / c, 1e-9);
+  // With a drag too strong for the limit (c vm >= a) the top speed a / c = 5 m/s is never
+  // reached: no coast, and the time exceeds d / (a / c).
+  const ReachabilityModel draggy(with_drag(1.0));
+  const ReachProfile slow = draggy.profile(kStart, kRest, kStart + Eigen::Vector3d(50, 0, 0));
+  EXPECT_EQ(slow.along.t2, 0.0);
+  EXPECT_GT(slow.time_s, 50.0 / 5.0);
+  EXPECT_TRUE(std::isfinite(slow.time_s));
+}
+
+TEST(Reachability, TheProfileSampleIntegratesTheDragDynamics) {
+  // Finite differences of sample(): dx/dt = v and dv/dt = u - c v, with u the sampled acceleration.
+  const double c = 0.2 / 1.535;
+  const ReachabilityModel model(with_drag(c));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> pos(-6.0, 6.0), vel(-5.0, 5.0), vz(-1.5, 1.5);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d v0(vel(rng), vel(rng), vz(rng));
+    const Eigen::Vector3d q = kStart + Eigen::Vector3d(pos(rng), pos(rng), 0.3 * pos(rng));
+    const ReachProfile profile = model.profile(kStart, v0, q);
+    const double h = 1e-5;
+    for (double t = 0.013; t < profile.time_s - 2 * h; t += 0.05) {
+      Eigen::Vector3d p_minus, v_minus, p_plus, v_plus, p_t, v_t, a_t;
+      profile.sample(t - h, &p_minus, &v_minus, nullptr);
+      profile.sample(t + h, &p_plus, &v_plus, nullptr);
+      profile.sample(t, &p_t, &v_t, &a_t);
+      const Eigen::Vector3d dv = (v_plus - v_minus) / (2 * h);
+      const Eigen::Vector3d dx = (p_plus - p_minus) / (2 * h);
+      ASSERT_LT((dx - v_t).norm(), 1e-5) << i << " t " << t;
+      // Away from the switches (a jump in u spoils the central difference).
+      if ((dv - (a_t - c * v_t)).norm() > 1e-3) {
+        Eigen::Vector3d a_minus, a_plus;
+        profile.sample(t - h, nullptr, nullptr, &a_minus);
+        profile.sample(t + h, nullptr, nullptr, &a_plus);
+        ASSERT_FALSE(a_minus.isApprox(a_plus, 1e-12)) << i << " t " << t;
+      }
+    }
+    Eigen::Vector3d p_end, v_end;
+    profile.sample(profile.time_s, &p_end, &v_end, nullptr);
+    EXPECT_VEC_NEAR(p_end, q, 1e-6) << i;
+    EXPECT_VEC_NEAR(v_end, Eigen::Vector3d::Zero(), 1e-6) << i;
   }
 }
 

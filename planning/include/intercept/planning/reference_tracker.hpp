@@ -52,6 +52,7 @@ class ReferenceTracker {
   PlannerConfig config_;
   ReachabilityModel model_;
   ReachProfile profile_;
+  Eigen::Vector3d target_ = Eigen::Vector3d::Zero();
   double t0_ = 0.0;
   bool active_ = false;
 };

@@ -26,6 +26,13 @@ struct UavLimits {
   double max_acceleration_down_m_s2 = 3.0;        ///< MPC_ACC_DOWN_MAX
   double max_yaw_rate_rad_s = 60.0 * kDeg;        ///< MPC_YAWRAUTO_MAX (yaw setpoint slew)
   double gravity_m_s2 = 9.81;
+  /// Linear drag per unit mass c [1/s]: the airframe's drag force -c m v (world frame, every
+  /// axis; the sim's QuadrotorParams::linear_drag_n_s_m / mass_kg = 0.2 / 1.535 = 0.13 1/s,
+  /// 0.52 m/s^2 at 4 m/s). 0: no drag. >= 0.
+  double linear_drag_per_s = 0.2 / 1.535;
+  /// The collective thrust's limit per unit mass [m/s^2]: MPC_THR_MAX times the full thrust
+  /// over the mass (the sim's Iris: 4 x 5.84e-6 x 1100^2 / 1.535 = 18.41).
+  double max_thrust_acceleration_m_s2 = 4.0 * 5.84e-6 * 1100.0 * 1100.0 / 1.535;
   /// Time from a new setpoint to the UAV accelerating at its limit [s]: the
   /// attitude loop (MC_ROLL_P 6.5 1/s, ~0.15 s to tilt) and the rotor lag
   /// (12.5 to 25 ms) of the sim's PX4-style cascade, rounded to 0.1 s. The
@@ -33,8 +40,14 @@ struct UavLimits {
   /// long before its time-optimal profile starts.
   double response_latency_s = 0.1;
 
-  /// min(max_horizontal_acceleration, g tan(max_tilt)) [m/s^2].
+  /// The horizontal acceleration the model uses [m/s^2]: min(max_horizontal_acceleration,
+  /// tan(max_tilt) (g - max_acceleration_down)), the tilt limit even while accelerating down
+  /// at full rate (5 at the defaults: MPC_ACC_HOR_MAX binds).
   double horizontal_acceleration_m_s2() const;
+  /// The upward acceleration the model uses [m/s^2]: min(max_acceleration_up,
+  /// sqrt(A^2 - a_xy^2) - g), A = max_thrust_acceleration, a_xy the horizontal one above, so
+  /// that both fit in one thrust vector (4 at the defaults).
+  double vertical_acceleration_up_m_s2() const;
   /// Throws intercept::Error naming the first invalid field and its value.
   void validate() const;
 };
