@@ -5,15 +5,17 @@
 //
 // The reference is a bang-coast-bang profile of the reachability model without
 // latency, its accelerations scaled by PlannerConfig::feedforward_acceleration_scale
-// (reachability.hpp, the drag included), replanned at every apply() from the
-// reference's own state, not from the measured one, so that it stays smooth
-// (replanning a time-optimal profile from the measured state at 30 Hz is a
-// bang-bang controller: it limit-cycles around the target). The reference is
-// re-synchronised with the UAV when they drift apart by more than the config's
+// (reachability.hpp, the drag included). It is planned once per target and kept while
+// the target stays the same (replanning the split 2-D profile from its own state is not
+// time-consistent: the remaining time would slip at every frame); when the target moves
+// it is replanned from the reference's own state, not from the measured one, so that it
+// stays smooth (replanning a time-optimal profile from the measured state at 30 Hz is a
+// bang-bang controller: it limit-cycles around the target). The reference restarts from
+// the measured state when they drift apart by more than the config's
 // feedforward_resync_m / feedforward_resync_m_s, and after reset().
 //
-// Sampled at t_p = feedforward_lookahead_s for (p_c, v_c) and at t_a =
-// feedforward_acceleration_lead_s for the acceleration: a_c is the reference's
+// Sampled feedforward_lookahead_s ahead of now for (p_c, v_c) and
+// feedforward_acceleration_lead_s ahead for the acceleration: a_c is the reference's
 // commanded (thrust) acceleration there, its dv/dt plus the drag it overcomes,
 // c v(t_a) (the controller does not compensate the drag itself), i.e.
 //   kProfile:  v_ff = v_c,  a_ff = a_c
