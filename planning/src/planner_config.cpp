@@ -52,9 +52,6 @@ void PlannerConfig::validate() const {
   if (!(std::isfinite(feedforward_velocity_gain) && feedforward_velocity_gain >= 0.0)) {
     fail("feedforward_velocity_gain", "finite and >= 0", feedforward_velocity_gain);
   }
-  if (!(feedforward_acceleration_scale > 0.0 && feedforward_acceleration_scale <= 1.0)) {
-    fail("feedforward_acceleration_scale", "in (0, 1]", feedforward_acceleration_scale);
-  }
   if (!(std::isfinite(feedforward_resync_m) && feedforward_resync_m > 0.0)) {
     fail("feedforward_resync_m", "finite and > 0", feedforward_resync_m);
   }

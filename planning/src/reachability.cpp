@@ -296,6 +296,18 @@ void ReachabilityOptions::validate() const {
   if (kind != ReachModelKind::kBangCoastBang && kind != ReachModelKind::kPaperConstantSpeed) {
     throw Error("ReachabilityOptions: unknown kind " + std::to_string(static_cast<int>(kind)));
   }
+  if (!(acceleration_scale > 0.0 && acceleration_scale <= 1.0)) {
+    std::ostringstream message;
+    message << "ReachabilityOptions: acceleration_scale must be in (0, 1], got "
+            << acceleration_scale;
+    throw Error(message.str());
+  }
+  if (!(vertical_acceleration_scale > 0.0 && vertical_acceleration_scale <= 1.0)) {
+    std::ostringstream message;
+    message << "ReachabilityOptions: vertical_acceleration_scale must be in (0, 1], got "
+            << vertical_acceleration_scale;
+    throw Error(message.str());
+  }
   if (!positive(paper_speed_m_s)) {
     std::ostringstream message;
     message << "ReachabilityOptions: paper_speed_m_s must be finite and > 0, got "
@@ -394,9 +406,11 @@ ReachabilityModel::ReachabilityModel(const ReachabilityOptions& options) : optio
   options_.validate();
   const UavLimits& l = options_.limits;
   drag_ = l.linear_drag_per_s;
-  vertical_ = AxisLimits{l.max_speed_up_m_s, l.max_speed_down_m_s,
-                         l.vertical_acceleration_up_m_s2(), l.max_acceleration_down_m_s2, drag_};
-  a_xy_ = l.horizontal_acceleration_m_s2();
+  const double sv = options_.vertical_acceleration_scale;
+  vertical_ =
+      AxisLimits{l.max_speed_up_m_s, l.max_speed_down_m_s, sv * l.vertical_acceleration_up_m_s2(),
+                 sv * l.max_acceleration_down_m_s2, drag_};
+  a_xy_ = options_.acceleration_scale * l.horizontal_acceleration_m_s2();
 }
 
 double ReachabilityModel::min_time(const Eigen::Vector3d& p_from, const Eigen::Vector3d& v_from,

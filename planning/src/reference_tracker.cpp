@@ -5,22 +5,21 @@
 namespace intercept::planning {
 namespace {
 
-ReachabilityOptions reference_options(const PlannerConfig& config) {
+// The reach model's own bang-coast-bang options with the given latency.
+ReachabilityOptions reference_options(const PlannerConfig& config, double latency_s) {
   config.validate();
-  ReachabilityOptions options;
+  ReachabilityOptions options = config.reach;
   options.kind = ReachModelKind::kBangCoastBang;
-  options.limits = config.reach.limits;
-  options.limits.response_latency_s = 0.0;
-  options.limits.max_horizontal_acceleration_m_s2 *= config.feedforward_acceleration_scale;
-  options.limits.max_acceleration_up_m_s2 *= config.feedforward_acceleration_scale;
-  options.limits.max_acceleration_down_m_s2 *= config.feedforward_acceleration_scale;
+  options.limits.response_latency_s = latency_s;
   return options;
 }
 
 }  // namespace
 
 ReferenceTracker::ReferenceTracker(const PlannerConfig& config)
-    : config_(config), model_(reference_options(config)) {}
+    : config_(config),
+      model_(reference_options(config, 0.0)),
+      start_model_(reference_options(config, config.reach.limits.response_latency_s)) {}
 
 void ReferenceTracker::apply(Feedforward mode, double now, const UavState& uav,
                              Setpoint& setpoint) {
@@ -46,7 +45,9 @@ void ReferenceTracker::apply(Feedforward mode, double now, const UavState& uav,
   // from its own state is not time-consistent, the remaining time would slip).
   const bool keep = active_ && !resynced && setpoint.p_world == target_;
   if (!keep) {
-    profile_ = model_.profile(p_ref, v_ref, setpoint.p_world);
+    // From the measured state the UAV first has to tilt: the reference waits the model's
+    // latency (its acceleration is fed that much ahead); from its own state it goes on.
+    profile_ = (resynced ? start_model_ : model_).profile(p_ref, v_ref, setpoint.p_world);
     t0_ = now;
     target_ = setpoint.p_world;
   }

@@ -241,10 +241,11 @@ TEST(CatMouse, FeedForwardIsAvailableOnRequest) {
   input.latest_detection_world = Eigen::Vector3d(3.0, 0.0, 2.0);
   const Setpoint setpoint = planner->plan(input);
   // kTracking cancels the controller's position term: its velocity setpoint
-  // K_p (p_sp - p) + v_ff is the reference's, starting from rest towards the ball.
+  // K_p (p_sp - p) + v_ff is the reference's, still at rest during the reach model's
+  // response latency, while the acceleration towards the ball is fed that far ahead.
   const double v_sp = config.controller_xy_p * 3.0 + setpoint.v_world.x();
-  EXPECT_GT(v_sp, 0.05);
-  EXPECT_LT(v_sp, 1.0);
+  ASSERT_GT(config.reach.limits.response_latency_s, config.feedforward_lookahead_s);
+  EXPECT_NEAR(v_sp, 0.0, 1e-9);
   EXPECT_GT(setpoint.a_world.x(), 1.0);
   EXPECT_NEAR(setpoint.a_world.y(), 0.0, 1e-9);
 }
@@ -540,11 +541,12 @@ TEST(PredictionPlanners, ACommittedTargetOnlyFollowsThePath) {
     planner->plan(input_for(0.0, Eigen::Vector3d(0, 0, 2), &ball1, &first));
     ASSERT_NEAR(planner->last_plan().target_t_s, 2.0, 1e-9);
   }
-  // WHEN 0.4 s before the ball gets there the path moves 0.1 m and the UAV sits at (0.2, 0.3)
+  // WHEN 0.4 s before the ball gets there the path moves 0.1 m and the UAV sits at
+  // (0.2, 0.38), 0.02 m from the new path (reachable in 0.31 s: 0.15 s latency, 3.25 m/s^2)
   const auto second =
       make_path(Eigen::Vector3d(-4, 0.4, 2), Eigen::Vector3d(2, 0, 0), 0.0, 4.0, 0.5);
   const auto ball2 = ball_at(second);
-  const Eigen::Vector3d uav(0.2, 0.3, 2);
+  const Eigen::Vector3d uav(0.2, 0.38, 2);
   const Setpoint kept = committed.plan(input_for(1.6, uav, &ball2, &second));
   const Setpoint moved = free_planner.plan(input_for(1.6, uav, &ball2, &second));
   // THEN the committed planner takes the new path's point nearest its target

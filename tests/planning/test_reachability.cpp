@@ -23,17 +23,18 @@ double notes_rest_to_rest(double d, double a, double v) {
   return d <= v * v / a ? 2.0 * std::sqrt(d / a) : d / v + v / a;
 }
 
-// The drag-free closed forms: no latency, no drag.
+// The drag-free closed forms at the bare limits: no latency, no drag, no acceleration scale.
 ReachabilityOptions without_latency() {
   ReachabilityOptions options;
   options.limits.response_latency_s = 0.0;
   options.limits.linear_drag_per_s = 0.0;
+  options.acceleration_scale = 1.0;
+  options.vertical_acceleration_scale = 1.0;
   return options;
 }
 
 ReachabilityOptions with_drag(double c) {
-  ReachabilityOptions options;
-  options.limits.response_latency_s = 0.0;
+  ReachabilityOptions options = without_latency();
   options.limits.linear_drag_per_s = c;
   return options;
 }
@@ -90,7 +91,7 @@ TEST(UavLimits, DefaultsArePx4sAndTheTiltCapsTheAcceleration) {
   EXPECT_EQ(limits.max_acceleration_up_m_s2, 4.0);
   EXPECT_EQ(limits.max_acceleration_down_m_s2, 3.0);
   EXPECT_NEAR(limits.max_yaw_rate_rad_s, 60.0 * std::numbers::pi / 180.0, 1e-12);
-  EXPECT_NEAR(limits.response_latency_s, 0.1, 1e-12);
+  EXPECT_NEAR(limits.response_latency_s, 0.15, 1e-12);
   // The sim's Iris: 0.2 N s/m on 1.535 kg, 28.27 N of full thrust.
   EXPECT_NEAR(limits.linear_drag_per_s, 0.1303, 1e-4);
   EXPECT_NEAR(limits.max_thrust_acceleration_m_s2, 18.414, 1e-3);
@@ -185,12 +186,34 @@ TEST(Reachability, RestToRestMatchesTheNotesFormulaInBothRegimes) {
 }
 
 TEST(Reachability, TheLatencyIsAddedFromRest) {
-  ReachabilityOptions options;  // latency 0.1 s
-  const ReachabilityModel model(options);
-  const ReachabilityModel instant(with_drag(options.limits.linear_drag_per_s));
+  ReachabilityOptions options;  // latency 0.15 s
+  ReachabilityOptions instant_options = options;
+  instant_options.limits.response_latency_s = 0.0;
+  const ReachabilityModel model(options), instant(instant_options);
   const Eigen::Vector3d target = kStart + Eigen::Vector3d(3, -1, 0.5);
-  EXPECT_NEAR(model.min_time(kStart, kRest, target), instant.min_time(kStart, kRest, target) + 0.1,
+  EXPECT_NEAR(model.min_time(kStart, kRest, target), instant.min_time(kStart, kRest, target) + 0.15,
               1e-9);
+}
+
+TEST(Reachability, TheAccelerationScalesSlowTheProfileAsTheClosedFormsSay) {
+  // Rest to rest over 2 m, horizontal, no drag, no latency: 2 sqrt(d / (s a)).
+  ReachabilityOptions scaled = without_latency();
+  scaled.acceleration_scale = 0.6;
+  scaled.vertical_acceleration_scale = 0.5;
+  const ReachabilityModel model(scaled);
+  EXPECT_NEAR(model.min_time(kStart, kRest, kStart + Eigen::Vector3d(2, 0, 0)),
+              2.0 * std::sqrt(2.0 / (0.6 * 5.0)), 1e-9);
+  // 0.5 m down from rest: down at a1 = 0.5 x 3, braking at a2 = 0.5 x 4 (up), drag-free:
+  // peak vp = sqrt(2 d a1 a2 / (a1 + a2)) = 0.93 m/s (under 1.5), t = vp / a1 + vp / a2.
+  const double a1 = 1.5, a2 = 2.0, vp = std::sqrt(2.0 * 0.5 * a1 * a2 / (a1 + a2));
+  EXPECT_NEAR(model.min_time(kStart, kRest, kStart + Eigen::Vector3d(0, 0, -0.5)),
+              vp / a1 + vp / a2, 1e-9);
+  ReachabilityOptions bad = without_latency();
+  bad.acceleration_scale = 0.0;
+  EXPECT_THROW(ReachabilityModel{bad}, Error);
+  bad = without_latency();
+  bad.vertical_acceleration_scale = 1.5;
+  EXPECT_THROW(ReachabilityModel{bad}, Error);
 }
 
 TEST(Reachability, MovingAwayTakesLongerThanFromRestByTheBrakingDetour) {

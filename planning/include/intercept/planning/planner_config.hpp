@@ -19,14 +19,14 @@ namespace intercept::planning {
 /// 0.95 1/s: measured in the sim, a 1 m step settles within 0.1 m after 3.3 s), too
 /// slow for a 1 s throw.
 ///
-/// Both feed-forward modes follow a reference: a bang-coast-bang profile (the
-/// reachability model without latency, accelerations scaled by
-/// feedforward_acceleration_scale) from the reference's own state to the target,
-/// replanned at every call. Replanning from the measured state instead would be a
-/// bang-bang controller at the camera rate and limit-cycles around the target; the
-/// reference restarts from the measured state only when they drift apart
-/// (feedforward_resync_m, _m_s) or after reset(). It is sampled at
-/// feedforward_lookahead_s for (p_c, v_c) and feedforward_acceleration_lead_s for a_c.
+/// Both feed-forward modes follow a reference: the reachability model's own
+/// bang-coast-bang profile (PlannerConfig::reach, its scaled accelerations; from the
+/// measured state with its response latency, from the reference's own state without),
+/// kept while the target stays and replanned when it moves. Replanning from the measured state
+/// instead would be a bang-bang controller at the camera rate and limit-cycles around the target;
+/// the reference restarts from the measured state only when they drift apart (feedforward_resync_m,
+/// _m_s) or after reset(). It is sampled at feedforward_lookahead_s for (p_c, v_c) and
+/// feedforward_acceleration_lead_s for a_c.
 enum class Feedforward {
   /// Zero feed-forward: a plain position setpoint (the paper's planners).
   kNone,
@@ -76,19 +76,16 @@ struct PlannerConfig {
   /// ... and its acceleration (a_c) [s]: ahead by the UAV's tilt lag (its acceleration
   /// follows the command ~0.15 s late in the sim), so that it starts braking in time.
   double feedforward_acceleration_lead_s = 0.15;
-  /// kTracking's own feedback gains K_fp, K_fv on the reference [1/s], on top of the
+  /// kTracking's own feedback gains K_fp [1/s], K_fv [1/s] on the reference, on top of the
   /// controller's (MPC_XY_P 0.95, MPC_XY_VEL_P_ACC 1.8, which alone leave the lagging
-  /// UAV short of the target).
-  double feedforward_position_gain = 2.0;
-  double feedforward_velocity_gain = 2.0;
-  /// The reference's accelerations are the UavLimits' times this, in (0, 1]: headroom
-  /// for the feedback (at 1 the braking saturates and the UAV overshoots).
-  double feedforward_acceleration_scale = 0.8;
-  // Measured in the sim (PX4-style cascade at 1 kHz, plan at 30 Hz) with these
-  // defaults: the UAV is within 0.15 m of a rest-to-rest target, and stays there,
-  // 0.07-0.3 s before the reachability model's time (0.1 s latency) for 0.5-5 m
-  // horizontal moves, 1 m up or down, and starts moving sideways, away or towards;
-  // 0.3 s after it at 8 m.
+  /// UAV 0.1-0.3 m off the target when the reference arrives, and the last centimetres
+  /// then take up to a second). With 4 and 8 and the reach model's defaults the UAV
+  /// comes within 0.05 m of the target at 0.77-0.98 of the model's time
+  /// (tests/integration/test_reach_model.cpp: 500 random starts and targets). A larger
+  /// K_fp tracks tighter still but chases the moving catch point: with K_fp 8 the
+  /// ideal-world throw campaign (ekf-drag-magnus, fastest) caught 92.5% instead of 98.5%.
+  double feedforward_position_gain = 4.0;
+  double feedforward_velocity_gain = 8.0;
   /// The reference restarts from the measured state when it is this far from it [m], [m/s].
   double feedforward_resync_m = 2.0;
   double feedforward_resync_m_s = 4.0;

@@ -45,15 +45,18 @@
 //  steady flight):
 //    T = L + max(T_xy, T_z)  from  p + v L.
 //  Check (NOTES.md, rest to rest, one axis, no drag): T = 2 sqrt(d / a) if d <= v^2 / a,
-//  else d / v + v / a. With the Iris drag (0.13 1/s) 8 m rest to rest takes 2.536 s
+//  else d / v + v / a. At the bare limits (scales 1) with the Iris drag (0.13 1/s) 8 m
+//  rest to rest takes 2.536 s
 //  instead of 2.530 s: the drag slows the acceleration and helps the braking nearly as much.
-//  What the model leaves out, measured against the sim's closed loop
-//  (tests/integration/test_reach_model.cpp): the attitude and motor lags beyond the
-//  latency, the controller's feedback and its velocity integrator. There, over 500
-//  random flights, the actual time to within 0.05 m is 0.86-1.80 of the model's
-//  (median 0.96): never a quarter early, but a third of the flights take more than 5%
-//  longer, mostly short ones that overshoot the last centimetres (the test's
-//  [0.75, 1.05] band is not met yet).
+//  The accelerations are the limits times ReachabilityOptions::acceleration_scale /
+//  vertical_acceleration_scale (0.65 / 0.6: the headroom the controller's feedback needs),
+//  and the latency is the tilt lag (0.15 s): the model is the motion ReferenceTracker
+//  flies, and from a fresh start its time is the reference's. Measured against the sim's
+//  closed loop (tests/integration/test_reach_model.cpp: PX4-style cascade, tracker at
+//  30 Hz, 500 random flights), the actual time to within 0.05 m of the point is 0.77-0.98
+//  of the model's (median 0.905), inside the test's [0.75, 1.05]. The early ones pass
+//  through the point before the model's rest there; the band's margins are thin
+//  (other case seeds give single cases at 0.74 or 1.06).
 // Model kPaperConstantSpeed: the seed paper's fastest-path model, a constant
 // 5 m/s in any direction with no acceleration limit and no latency:
 //    T = |d| / 5.
@@ -76,6 +79,17 @@ enum class ReachModelKind { kBangCoastBang, kPaperConstantSpeed };
 struct ReachabilityOptions {
   ReachModelKind kind = ReachModelKind::kBangCoastBang;
   UavLimits limits;
+  /// The fraction of UavLimits' horizontal acceleration (after the tilt and thrust limits)
+  /// and of its vertical ones (up and down) the planned motion uses, in (0, 1]: the
+  /// headroom the controller's feedback needs to follow it (ReferenceTracker flies exactly
+  /// this profile). At 0.8 the feedback saturates in the braking (the vertical worst: while
+  /// the UAV tilts its thrust is not where the controller asks) and the UAV ends 0.1-0.3 m
+  /// off with the last centimetres taking up to a second; with 0.65 / 0.6 the closed loop
+  /// keeps within the band of tests/integration/test_reach_model.cpp (0.6 horizontal also
+  /// does, but is too slow for scenario D's 0.6 m side step: 96% caught instead of 100%).
+  /// 1: the bare limits (the physics tests).
+  double acceleration_scale = 0.65;
+  double vertical_acceleration_scale = 0.6;
   /// kPaperConstantSpeed: the UAV's constant speed [m/s] (the paper's 5 m/s).
   double paper_speed_m_s = 5.0;
   /// Throws intercept::Error naming the first invalid field and its value.

@@ -3,9 +3,12 @@
 // feed-forward (Feedforward::kProfile / kTracking), as the planners do; public so
 // that tests and other planners can fly to a point the same way.
 //
-// The reference is a bang-coast-bang profile of the reachability model without
-// latency, its accelerations scaled by PlannerConfig::feedforward_acceleration_scale
-// (reachability.hpp, the drag included). It is planned once per target and kept while
+// The reference is the bang-coast-bang profile of the planners' reachability model
+// (PlannerConfig::reach: its scaled accelerations and the drag, reachability.hpp), so
+// that the UAV flies the motion the planners' reach times assume. Started from the
+// measured state (the first plan, a resync, after reset()) it keeps the model's response
+// latency: it coasts at the measured velocity while the UAV tilts, and its time is then
+// exactly ReachabilityModel::min_time. It is planned once per target and kept while
 // the target stays the same (replanning the split 2-D profile from its own state is not
 // time-consistent: the remaining time would slip at every frame); when the target moves
 // it is replanned from the reference's own state, not from the measured one, so that it
@@ -44,7 +47,7 @@ class ReferenceTracker {
   /// the UAV's state (zero for kNone or when anything is not finite).
   void apply(Feedforward mode, double now, const UavState& uav, Setpoint& setpoint);
 
-  /// The reference's reachability model (latency 0, scaled accelerations).
+  /// The reference's reachability model for replans (PlannerConfig::reach, latency 0).
   const ReachabilityModel& reference_model() const { return model_; }
   /// The reference planned by the last apply(); valid while active().
   const ReachProfile& reference() const { return profile_; }
@@ -52,7 +55,8 @@ class ReferenceTracker {
 
  private:
   PlannerConfig config_;
-  ReachabilityModel model_;
+  ReachabilityModel model_;        // replans from the reference's own state: no latency
+  ReachabilityModel start_model_;  // starts from the measured state: the model's latency
   ReachProfile profile_;
   Eigen::Vector3d target_ = Eigen::Vector3d::Zero();
   double t0_ = 0.0;

@@ -33,12 +33,13 @@ struct UavLimits {
   /// The collective thrust's limit per unit mass [m/s^2]: MPC_THR_MAX times the full thrust
   /// over the mass (the sim's Iris: 4 x 5.84e-6 x 1100^2 / 1.535 = 18.41).
   double max_thrust_acceleration_m_s2 = 4.0 * 5.84e-6 * 1100.0 * 1100.0 / 1.535;
-  /// Time from a new setpoint to the UAV accelerating at its limit [s]: the
-  /// attitude loop (MC_ROLL_P 6.5 1/s, ~0.15 s to tilt) and the rotor lag
-  /// (12.5 to 25 ms) of the sim's PX4-style cascade, rounded to 0.1 s. The
-  /// reachability model lets the UAV coast at its current velocity for this
-  /// long before its time-optimal profile starts.
-  double response_latency_s = 0.1;
+  /// Time from a new setpoint to the UAV accelerating [s]: the attitude loop
+  /// (MC_ROLL_P 6.5 1/s, a time constant of 0.154 s to tilt) and the rotor lag (12.5 to
+  /// 25 ms) of the sim's PX4-style cascade. The reachability model lets the UAV coast at
+  /// its current velocity for this long before its time-optimal profile starts, and
+  /// ReferenceTracker starts its reference the same way (its acceleration fed
+  /// feedforward_acceleration_lead_s = 0.15 s ahead, so the UAV's tilt starts with it).
+  double response_latency_s = 0.15;
 
   /// The horizontal acceleration the model uses [m/s^2]: min(max_horizontal_acceleration,
   /// tan(max_tilt) (g - max_acceleration_down)), the tilt limit even while accelerating down
