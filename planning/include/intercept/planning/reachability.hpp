@@ -55,8 +55,8 @@
 //  closed loop (tests/integration/test_reach_model.cpp: PX4-style cascade, tracker at
 //  30 Hz, 500 random flights), the actual time to within 0.05 m of the point is 0.77-0.98
 //  of the model's (median 0.905), inside the test's [0.75, 1.05]. The early ones pass
-//  through the point before the model's rest there; the band's margins are thin
-//  (other case seeds give single cases at 0.74 or 1.06).
+//  through the point before the model's rest there. The margins are thin: of five other
+//  case seeds four stay inside (0.76-1.01), one has a case at 1.07.
 // Model kPaperConstantSpeed: the seed paper's fastest-path model, a constant
 // 5 m/s in any direction with no acceleration limit and no latency:
 //    T = |d| / 5.
