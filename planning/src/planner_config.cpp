@@ -46,6 +46,9 @@ void PlannerConfig::validate() const {
   if (!(std::isfinite(feedforward_acceleration_lead_s) && feedforward_acceleration_lead_s >= 0.0)) {
     fail("feedforward_acceleration_lead_s", "finite and >= 0", feedforward_acceleration_lead_s);
   }
+  if (!(std::isfinite(feedforward_start_latency_s) && feedforward_start_latency_s >= 0.0)) {
+    fail("feedforward_start_latency_s", "finite and >= 0", feedforward_start_latency_s);
+  }
   if (!(std::isfinite(feedforward_position_gain) && feedforward_position_gain >= 0.0)) {
     fail("feedforward_position_gain", "finite and >= 0", feedforward_position_gain);
   }

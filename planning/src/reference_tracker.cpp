@@ -19,7 +19,7 @@ ReachabilityOptions reference_options(const PlannerConfig& config, double latenc
 ReferenceTracker::ReferenceTracker(const PlannerConfig& config)
     : config_(config),
       model_(reference_options(config, 0.0)),
-      start_model_(reference_options(config, config.reach.limits.response_latency_s)) {}
+      start_model_(reference_options(config, config.feedforward_start_latency_s)) {}
 
 void ReferenceTracker::apply(Feedforward mode, double now, const UavState& uav,
                              Setpoint& setpoint) {

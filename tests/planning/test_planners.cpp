@@ -241,10 +241,10 @@ TEST(CatMouse, FeedForwardIsAvailableOnRequest) {
   input.latest_detection_world = Eigen::Vector3d(3.0, 0.0, 2.0);
   const Setpoint setpoint = planner->plan(input);
   // kTracking cancels the controller's position term: its velocity setpoint
-  // K_p (p_sp - p) + v_ff is the reference's, still at rest during the reach model's
-  // response latency, while the acceleration towards the ball is fed that far ahead.
+  // K_p (p_sp - p) + v_ff is the reference's, still at rest during its start latency,
+  // while the acceleration towards the ball is fed that far ahead.
   const double v_sp = config.controller_xy_p * 3.0 + setpoint.v_world.x();
-  ASSERT_GT(config.reach.limits.response_latency_s, config.feedforward_lookahead_s);
+  ASSERT_GT(config.feedforward_start_latency_s, config.feedforward_lookahead_s);
   EXPECT_NEAR(v_sp, 0.0, 1e-9);
   EXPECT_GT(setpoint.a_world.x(), 1.0);
   EXPECT_NEAR(setpoint.a_world.y(), 0.0, 1e-9);
@@ -542,7 +542,7 @@ TEST(PredictionPlanners, ACommittedTargetOnlyFollowsThePath) {
     ASSERT_NEAR(planner->last_plan().target_t_s, 2.0, 1e-9);
   }
   // WHEN 0.4 s before the ball gets there the path moves 0.1 m and the UAV sits at
-  // (0.2, 0.38), 0.02 m from the new path (reachable in 0.31 s: 0.15 s latency, 3.25 m/s^2)
+  // (0.2, 0.38), 0.02 m from the new path (reachable in 0.28 s: 0.12 s latency, 3.25 m/s^2)
   const auto second =
       make_path(Eigen::Vector3d(-4, 0.4, 2), Eigen::Vector3d(2, 0, 0), 0.0, 4.0, 0.5);
   const auto ball2 = ball_at(second);

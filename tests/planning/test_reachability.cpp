@@ -91,7 +91,7 @@ TEST(UavLimits, DefaultsArePx4sAndTheTiltCapsTheAcceleration) {
   EXPECT_EQ(limits.max_acceleration_up_m_s2, 4.0);
   EXPECT_EQ(limits.max_acceleration_down_m_s2, 3.0);
   EXPECT_NEAR(limits.max_yaw_rate_rad_s, 60.0 * std::numbers::pi / 180.0, 1e-12);
-  EXPECT_NEAR(limits.response_latency_s, 0.15, 1e-12);
+  EXPECT_NEAR(limits.response_latency_s, 0.12, 1e-12);
   // The sim's Iris: 0.2 N s/m on 1.535 kg, 28.27 N of full thrust.
   EXPECT_NEAR(limits.linear_drag_per_s, 0.1303, 1e-4);
   EXPECT_NEAR(limits.max_thrust_acceleration_m_s2, 18.414, 1e-3);
@@ -186,12 +186,12 @@ TEST(Reachability, RestToRestMatchesTheNotesFormulaInBothRegimes) {
 }
 
 TEST(Reachability, TheLatencyIsAddedFromRest) {
-  ReachabilityOptions options;  // latency 0.15 s
+  ReachabilityOptions options;  // latency 0.12 s
   ReachabilityOptions instant_options = options;
   instant_options.limits.response_latency_s = 0.0;
   const ReachabilityModel model(options), instant(instant_options);
   const Eigen::Vector3d target = kStart + Eigen::Vector3d(3, -1, 0.5);
-  EXPECT_NEAR(model.min_time(kStart, kRest, target), instant.min_time(kStart, kRest, target) + 0.15,
+  EXPECT_NEAR(model.min_time(kStart, kRest, target), instant.min_time(kStart, kRest, target) + 0.12,
               1e-9);
 }
 

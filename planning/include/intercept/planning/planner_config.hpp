@@ -76,6 +76,10 @@ struct PlannerConfig {
   /// ... and its acceleration (a_c) [s]: ahead by the UAV's tilt lag (its acceleration
   /// follows the command ~0.15 s late in the sim), so that it starts braking in time.
   double feedforward_acceleration_lead_s = 0.15;
+  /// A reference started from the measured state (the first plan, a resync) first coasts at
+  /// the measured velocity for this long [s]: the UAV's tilt lag (time constant 0.154 s), so
+  /// that the UAV, its acceleration fed feedforward_acceleration_lead_s ahead, starts with it.
+  double feedforward_start_latency_s = 0.15;
   /// kTracking's own feedback gains K_fp [1/s], K_fv [1/s] on the reference, on top of the
   /// controller's (MPC_XY_P 0.95, MPC_XY_VEL_P_ACC 1.8, which alone leave the lagging
   /// UAV 0.1-0.3 m off the target when the reference arrives, and the last centimetres

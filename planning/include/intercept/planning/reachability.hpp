@@ -50,13 +50,12 @@
 //  instead of 2.530 s: the drag slows the acceleration and helps the braking nearly as much.
 //  The accelerations are the limits times ReachabilityOptions::acceleration_scale /
 //  vertical_acceleration_scale (0.65 / 0.6: the headroom the controller's feedback needs),
-//  and the latency is the tilt lag (0.15 s): the model is the motion ReferenceTracker
-//  flies, and from a fresh start its time is the reference's. Measured against the sim's
-//  closed loop (tests/integration/test_reach_model.cpp: PX4-style cascade, tracker at
-//  30 Hz, 500 random flights), the actual time to within 0.05 m of the point is 0.77-0.98
-//  of the model's (median 0.905), inside the test's [0.75, 1.05]. The early ones pass
-//  through the point before the model's rest there. The margins are thin: of five other
-//  case seeds four stay inside (0.76-1.01), one has a case at 1.07.
+//  and the latency (0.12 s) about the tilt lag: the model is the motion ReferenceTracker
+//  flies (its reference waits 0.15 s). Measured against the sim's closed loop
+//  (tests/integration/test_reach_model.cpp: PX4-style cascade, tracker at 30 Hz, 500
+//  random flights), the actual time to within 0.05 m of the point is 0.80-1.02 of the
+//  model's (median 0.92), inside the test's [0.75, 1.05]. The early ones pass through
+//  the point before the model's rest there. The margins are thin.
 // Model kPaperConstantSpeed: the seed paper's fastest-path model, a constant
 // 5 m/s in any direction with no acceleration limit and no latency:
 //    T = |d| / 5.

@@ -6,9 +6,9 @@
 // The reference is the bang-coast-bang profile of the planners' reachability model
 // (PlannerConfig::reach: its scaled accelerations and the drag, reachability.hpp), so
 // that the UAV flies the motion the planners' reach times assume. Started from the
-// measured state (the first plan, a resync, after reset()) it keeps the model's response
-// latency: it coasts at the measured velocity while the UAV tilts, and its time is then
-// exactly ReachabilityModel::min_time. It is planned once per target and kept while
+// measured state (the first plan, a resync, after reset()) it first coasts at the measured
+// velocity for PlannerConfig::feedforward_start_latency_s while the UAV tilts (the model's
+// own latency, 0.12 s, is a little shorter). It is planned once per target and kept while
 // the target stays the same (replanning the split 2-D profile from its own state is not
 // time-consistent: the remaining time would slip at every frame); when the target moves
 // it is replanned from the reference's own state, not from the measured one, so that it

@@ -36,10 +36,12 @@ struct UavLimits {
   /// Time from a new setpoint to the UAV accelerating [s]: the attitude loop
   /// (MC_ROLL_P 6.5 1/s, a time constant of 0.154 s to tilt) and the rotor lag (12.5 to
   /// 25 ms) of the sim's PX4-style cascade. The reachability model lets the UAV coast at
-  /// its current velocity for this long before its time-optimal profile starts, and
-  /// ReferenceTracker starts its reference the same way (its acceleration fed
-  /// feedforward_acceleration_lead_s = 0.15 s ahead, so the UAV's tilt starts with it).
-  double response_latency_s = 0.15;
+  /// its current velocity for this long before its time-optimal profile starts.
+  /// ReferenceTracker's reference waits PlannerConfig::feedforward_start_latency_s (0.15 s);
+  /// 0.12 here keeps the closed loop's arrival within [0.77, 1.02] of the model's time
+  /// (tests/integration/test_reach_model.cpp), where 0.15 leaves it 0.77-0.98 but places
+  /// one recorded replay flight fewer.
+  double response_latency_s = 0.12;
 
   /// The horizontal acceleration the model uses [m/s^2]: min(max_horizontal_acceleration,
   /// tan(max_tilt) (g - max_acceleration_down)), the tilt limit even while accelerating down
