@@ -84,7 +84,7 @@ struct PlannerConfig {
   /// controller's (MPC_XY_P 0.95, MPC_XY_VEL_P_ACC 1.8, which alone leave the lagging
   /// UAV 0.1-0.3 m off the target when the reference arrives, and the last centimetres
   /// then take up to a second). With 4 and 8 and the reach model's defaults the UAV
-  /// comes within 0.05 m of the target at 0.77-0.98 of the model's time
+  /// comes within 0.05 m of the target at 0.80-1.02 of the model's time
   /// (tests/integration/test_reach_model.cpp: 500 random starts and targets). A larger
   /// K_fp tracks tighter still but chases the moving catch point: with K_fp 8 the
   /// ideal-world throw campaign (ekf-drag-magnus, fastest) caught 92.5% instead of 98.5%.

@@ -38,7 +38,7 @@ struct UavLimits {
   /// 25 ms) of the sim's PX4-style cascade. The reachability model lets the UAV coast at
   /// its current velocity for this long before its time-optimal profile starts.
   /// ReferenceTracker's reference waits PlannerConfig::feedforward_start_latency_s (0.15 s);
-  /// 0.12 here keeps the closed loop's arrival within [0.77, 1.02] of the model's time
+  /// 0.12 here keeps the closed loop's arrival within [0.80, 1.02] of the model's time
   /// (tests/integration/test_reach_model.cpp), where 0.15 leaves it 0.77-0.98 but places
   /// one recorded replay flight fewer.
   double response_latency_s = 0.12;
