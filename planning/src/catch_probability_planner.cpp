@@ -136,7 +136,7 @@ CatchProbabilityPlanner::CatchProbabilityPlanner(const PlannerConfig& config)
     : config_((config.validate(), config)),
       reach_(config.reach),
       feedforward_(config.feedforward.value_or(Feedforward::kTracking)),
-      tracker_(std::make_unique<detail::ReferenceTracker>(config)),
+      tracker_(std::make_unique<ReferenceTracker>(config)),
       cat_mouse_(config, /*yaw_to_ball=*/true),
       candidates_(static_cast<std::size_t>(config.max_samples)) {
   if (config_.plane) {

@@ -46,14 +46,14 @@ void PlannerConfig::validate() const {
   if (!(std::isfinite(feedforward_acceleration_lead_s) && feedforward_acceleration_lead_s >= 0.0)) {
     fail("feedforward_acceleration_lead_s", "finite and >= 0", feedforward_acceleration_lead_s);
   }
+  if (!(std::isfinite(feedforward_start_latency_s) && feedforward_start_latency_s >= 0.0)) {
+    fail("feedforward_start_latency_s", "finite and >= 0", feedforward_start_latency_s);
+  }
   if (!(std::isfinite(feedforward_position_gain) && feedforward_position_gain >= 0.0)) {
     fail("feedforward_position_gain", "finite and >= 0", feedforward_position_gain);
   }
   if (!(std::isfinite(feedforward_velocity_gain) && feedforward_velocity_gain >= 0.0)) {
     fail("feedforward_velocity_gain", "finite and >= 0", feedforward_velocity_gain);
-  }
-  if (!(feedforward_acceleration_scale > 0.0 && feedforward_acceleration_scale <= 1.0)) {
-    fail("feedforward_acceleration_scale", "in (0, 1]", feedforward_acceleration_scale);
   }
   if (!(std::isfinite(feedforward_resync_m) && feedforward_resync_m > 0.0)) {
     fail("feedforward_resync_m", "finite and > 0", feedforward_resync_m);

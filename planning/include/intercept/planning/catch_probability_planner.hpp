@@ -70,9 +70,7 @@
 #include "intercept/planning/reachability.hpp"
 
 namespace intercept::planning {
-namespace detail {
 class ReferenceTracker;
-}
 
 /// Pr(|d| <= radius) for d ~ N(0, covariance) in the plane (the polar form above; a
 /// covariance below (1e-4 m)^2 per axis counts as that floor). Never throws; 0 for a
@@ -141,7 +139,7 @@ class CatchProbabilityPlanner final : public Planner {
   PlannerConfig config_;
   ReachabilityModel reach_;
   Feedforward feedforward_;
-  std::unique_ptr<detail::ReferenceTracker> tracker_;  ///< allocated once, at construction
+  std::unique_ptr<ReferenceTracker> tracker_;  ///< allocated once, at construction
   CatMousePlanner cat_mouse_;                          ///< the not-in-flight behaviour
   std::vector<Candidate> candidates_;                  ///< sized max_samples at construction
   static constexpr int kDetections = 8;
