@@ -137,14 +137,9 @@ CatchProbabilityPlanner::CatchProbabilityPlanner(const PlannerConfig& config)
       reach_(config.reach),
       feedforward_(config.feedforward.value_or(Feedforward::kTracking)),
       tracker_(std::make_unique<ReferenceTracker>(config)),
+      plane_(detail::unit_plane(config.plane)),
       cat_mouse_(config, /*yaw_to_ball=*/true),
-      candidates_(static_cast<std::size_t>(config.max_samples)) {
-  if (config_.plane) {
-    const double n = config_.plane->normal.norm();
-    plane_normal_ = config_.plane->normal / n;
-    plane_offset_m_ = config_.plane->offset_m / n;
-  }
-}
+      candidates_(static_cast<std::size_t>(config.max_samples)) {}
 
 CatchProbabilityPlanner::~CatchProbabilityPlanner() = default;
 
@@ -211,15 +206,15 @@ bool CatchProbabilityPlanner::usable(const Eigen::Vector3d& p) const {
 
 Eigen::Vector3d CatchProbabilityPlanner::project(const Eigen::Vector3d& p) const {
   if (!config_.plane) return p;
-  return p - (plane_normal_.dot(p) - plane_offset_m_) * plane_normal_;
+  return detail::project_onto(plane_, p);
 }
 
 Setpoint CatchProbabilityPlanner::finish(Setpoint setpoint, const PlannerInput& input) {
   setpoint.p_world = project(setpoint.p_world);
   tracker_->apply(feedforward_, input.t_s, input.uav, setpoint);
   if (config_.plane) {
-    setpoint.v_world -= plane_normal_.dot(setpoint.v_world) * plane_normal_;
-    setpoint.a_world -= plane_normal_.dot(setpoint.a_world) * plane_normal_;
+    setpoint.v_world -= plane_.normal.dot(setpoint.v_world) * plane_.normal;
+    setpoint.a_world -= plane_.normal.dot(setpoint.a_world) * plane_.normal;
   }
   if (!setpoint.finite()) setpoint = has_target_ && target_.allFinite() ? last_ : hold_;
   last_ = setpoint;
@@ -389,7 +384,7 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
       }
     } else if (point.p_world.allFinite()) {
       // Only the path's crossings of the constraint plane are candidates (as fastest's).
-      const double f = plane_normal_.dot(point.p_world) - plane_offset_m_;
+      const double f = plane_.normal.dot(point.p_world) - plane_.offset_m;
       const bool on_plane = std::abs(f) <= kOnPlaneM;
       const bool crossing =
           on_plane || (have_prev && std::abs(f_prev) > kOnPlaneM && (f_prev < 0.0) != (f < 0.0));
@@ -398,7 +393,7 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
         double lo = t_prev, hi = t, f_lo = f_prev;
         for (int k = 0; k < kCrossingBisections; ++k) {
           const double mid = 0.5 * (lo + hi);
-          const double f_mid = plane_normal_.dot(path->at(mid).p_world) - plane_offset_m_;
+          const double f_mid = plane_.normal.dot(path->at(mid).p_world) - plane_.offset_m;
           if ((f_mid < 0.0) == (f_lo < 0.0)) {
             lo = mid;
             f_lo = f_mid;
@@ -417,7 +412,7 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
         if (usable(p) && at.v_world.allFinite()) {
           double spread = 0.0, slack = 0.0;
           const double probability =
-              probability_of(t_cross, p, at.v_world, plane_normal_, spread, slack);
+              probability_of(t_cross, p, at.v_world, plane_.normal, spread, slack);
           add(t_cross, p, probability, spread, slack);
         }
       }

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include <cmath>
+#include <optional>
 
 #include "intercept/planning/planner.hpp"
 #include "intercept/planning/reference_tracker.hpp"
@@ -18,6 +19,18 @@ inline double yaw_towards(const Eigen::Vector3d& from, const Eigen::Vector3d& to
   const Eigen::Vector2d d = (to - from).head<2>();
   if (!d.allFinite() || !(d.norm() >= min_distance) || d.isZero(0.0)) return keep;
   return std::atan2(d.y(), d.x());
+}
+
+/// PlannerConfig::plane with its normal made unit (n . p = offset_m); x = 0 when there is none.
+inline PlaneConstraint unit_plane(const std::optional<PlaneConstraint>& plane) {
+  if (!plane) return PlaneConstraint{};
+  const double n = plane->normal.norm();
+  return PlaneConstraint{plane->normal / n, plane->offset_m / n};
+}
+
+/// p moved along the unit normal onto the plane.
+inline Eigen::Vector3d project_onto(const PlaneConstraint& unit, const Eigen::Vector3d& p) {
+  return p - (unit.normal.dot(p) - unit.offset_m) * unit.normal;
 }
 
 inline bool finite_state(const UavState& uav) {

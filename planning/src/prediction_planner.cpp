@@ -39,13 +39,8 @@ PredictionPlanner::PredictionPlanner(Mode mode, const PlannerConfig& config)
       config_(config),
       reach_((config.validate(), config.reach)),
       feedforward_(config.feedforward.value_or(Feedforward::kTracking)),
-      tracker_(std::make_unique<ReferenceTracker>(config)) {
-  if (config_.plane) {
-    const double n = config_.plane->normal.norm();
-    plane_normal_ = config_.plane->normal / n;
-    plane_offset_m_ = config_.plane->offset_m / n;
-  }
-}
+      tracker_(std::make_unique<ReferenceTracker>(config)),
+      plane_(detail::unit_plane(config.plane)) {}
 
 PredictionPlanner::~PredictionPlanner() = default;
 
@@ -55,7 +50,7 @@ bool PredictionPlanner::usable(const Eigen::Vector3d& p) const {
 
 Eigen::Vector3d PredictionPlanner::project(const Eigen::Vector3d& p) const {
   if (!config_.plane) return p;
-  return p - (plane_normal_.dot(p) - plane_offset_m_) * plane_normal_;
+  return detail::project_onto(plane_, p);
 }
 
 void PredictionPlanner::reset(const Setpoint& hold) {
@@ -146,7 +141,7 @@ Setpoint PredictionPlanner::plan(const PlannerInput& input) {
         // Candidates are the crossings of the plane only. A sample within kOnPlaneM of it
         // is one (a path the predictor stopped at the plane ends there); the interval
         // after it is not another.
-        const double f = plane_normal_.dot(p) - plane_offset_m_;
+        const double f = plane_.normal.dot(p) - plane_.offset_m;
         const bool on_plane = std::abs(f) <= kOnPlaneM;
         const bool crossing =
             on_plane || (have_prev && std::abs(f_prev) > kOnPlaneM && (f_prev < 0.0) != (f < 0.0));
@@ -154,7 +149,7 @@ Setpoint PredictionPlanner::plan(const PlannerInput& input) {
           double lo = t_prev, hi = t, f_lo = f_prev;
           for (int k = 0; k < kBisections; ++k) {
             const double mid = 0.5 * (lo + hi);
-            const double f_mid = plane_normal_.dot(path->at(mid).p_world) - plane_offset_m_;
+            const double f_mid = plane_.normal.dot(path->at(mid).p_world) - plane_.offset_m;
             if ((f_mid < 0.0) == (f_lo < 0.0)) {
               lo = mid;
               f_lo = f_mid;
@@ -266,8 +261,8 @@ Setpoint PredictionPlanner::plan(const PlannerInput& input) {
   setpoint.yaw_rad = yaw_rad_;
   tracker_->apply(feedforward_, now, uav, setpoint);
   if (config_.plane) {
-    setpoint.v_world -= plane_normal_.dot(setpoint.v_world) * plane_normal_;
-    setpoint.a_world -= plane_normal_.dot(setpoint.a_world) * plane_normal_;
+    setpoint.v_world -= plane_.normal.dot(setpoint.v_world) * plane_.normal;
+    setpoint.a_world -= plane_.normal.dot(setpoint.a_world) * plane_.normal;
   }
   debug_.reach_time_s = reach_.min_time(uav.p_world, uav.v_world, setpoint.p_world);
   if (!setpoint.finite()) {

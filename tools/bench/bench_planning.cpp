@@ -42,7 +42,11 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   ball.p_world = Eigen::Vector3d(6.0, 0.5, 1.2);
   ball.v_world = Eigen::Vector3d(-6.5, -0.3, 5.5);
   if (variant == Variant::kUnreachable) ball.p_world.y() += 6.0;
-  const auto planner = intercept::planning::make_planner(name, PlannerConfig{});
+  PlannerConfig config;
+  if (variant == Variant::kPlane) {
+    config.plane = intercept::planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.5};
+  }
+  const auto planner = intercept::planning::make_planner(name, config);
   if (planner->uses_covariance()) {
     // An ekf-drag-magnus-like 10x10 covariance (p, v, k, spin): the tube catch-probability plans on.
     Eigen::VectorXd sigma(10);
@@ -53,14 +57,9 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   prediction::PredictedPath path;
   predictor.predict(ball, path);
 
-  PlannerConfig config;
-  if (variant == Variant::kPlane) {
-    config.plane = intercept::planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.5};
-  }
-  const auto configured = intercept::planning::make_planner(name, config);
   Setpoint hold;
   hold.p_world = Eigen::Vector3d(0.0, 0.0, 2.0);
-  configured->reset(hold);
+  planner->reset(hold);
   PlannerInput input;
   input.t_s = ball.t_s + 0.03;
   input.uav.p_world = hold.p_world;
@@ -71,16 +70,16 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   intercept::planning::ImageObservation image;
   image.offset_normalized = Eigen::Vector2d(0.7, 0.1);
   input.image = image;
-  if (configured->uses_covariance()) {
+  if (planner->uses_covariance()) {
     // One earlier detection 0.3 m back: the ball is seen in flight (9 m/s), as in an episode.
     PlannerInput earlier = input;
     earlier.t_s -= 0.033;
     earlier.latest_detection_world = ball.p_world - 0.033 * ball.v_world;
     earlier.latest_detection_t_s = ball.t_s - 0.033;
-    configured->plan(earlier);
+    planner->plan(earlier);
   }
   for (auto _ : bench) {
-    const Setpoint setpoint = configured->plan(input);
+    const Setpoint setpoint = planner->plan(input);
     benchmark::DoNotOptimize(setpoint.p_world.data());
   }
   bench.counters["path_points"] = static_cast<double>(path.points.size());

@@ -140,16 +140,15 @@ class CatchProbabilityPlanner final : public Planner {
   ReachabilityModel reach_;
   Feedforward feedforward_;
   std::unique_ptr<ReferenceTracker> tracker_;  ///< allocated once, at construction
-  CatMousePlanner cat_mouse_;                          ///< the not-in-flight behaviour
-  std::vector<Candidate> candidates_;                  ///< sized max_samples at construction
+  PlaneConstraint plane_;              ///< config_.plane with its normal made unit (x = 0 without)
+  CatMousePlanner cat_mouse_;          ///< the not-in-flight behaviour
+  std::vector<Candidate> candidates_;  ///< sized max_samples at construction
   static constexpr int kDetections = 8;
   Detection detections_[kDetections];
   int detection_count_ = 0;
   int detection_head_ = 0;
   bool in_flight_ = false;
   double slow_since_s_ = 0.0;  ///< since when the ball is seen slow (NaN: not slow)
-  Eigen::Vector3d plane_normal_ = Eigen::Vector3d::UnitX();  ///< unit (with config_.plane)
-  double plane_offset_m_ = 0.0;
   Setpoint hold_;
   Setpoint last_;
   bool has_hold_ = false;

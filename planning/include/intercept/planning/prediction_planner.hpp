@@ -76,9 +76,8 @@ class PredictionPlanner final : public Planner {
   PlannerConfig config_;
   ReachabilityModel reach_;
   Feedforward feedforward_;
-  std::unique_ptr<ReferenceTracker> tracker_;                ///< allocated once, at construction
-  Eigen::Vector3d plane_normal_ = Eigen::Vector3d::UnitX();  ///< unit (with config_.plane)
-  double plane_offset_m_ = 0.0;
+  std::unique_ptr<ReferenceTracker> tracker_;  ///< allocated once, at construction
+  PlaneConstraint plane_;  ///< config_.plane with its normal made unit (x = 0 without)
   Setpoint hold_;
   Setpoint last_;
   bool has_hold_ = false;
