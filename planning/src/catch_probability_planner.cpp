@@ -24,6 +24,10 @@ constexpr int kDiscAngles = 16;
 constexpr double kVarianceFloor = 1e-8;
 // Detections older than this do not enter the flight test's speed [s].
 constexpr double kSpeedWindowS = 0.1;
+// The flight test's speed needs at least this many detections in its window: a stereo camera's
+// depth noise at 6 m (centimetres per frame) makes a two-point difference over one frame read
+// metres per second, and sent the UAV towards the thrower while the ball was still in the hand.
+constexpr int kSpeedMinDetections = 3;
 
 /// Position covariance at time t, linear in time between the path's points.
 Eigen::Matrix3d position_covariance_at(const prediction::PredictedPath& path, double t) {
@@ -124,6 +128,8 @@ const char* to_string(CatchPlanDebug::Status status) {
       return "hedge";
     case CatchPlanDebug::Status::kCommitted:
       return "committed";
+    case CatchPlanDebug::Status::kBestEffort:
+      return "best-effort";
     case CatchPlanDebug::Status::kHold:
       return "hold";
     case CatchPlanDebug::Status::kBadUavState:
@@ -185,19 +191,26 @@ void CatchProbabilityPlanner::remember_detection(const PlannerInput& input) {
 }
 
 double CatchProbabilityPlanner::detected_speed(double now) const {
-  if (detection_count_ < 2) return 0.0;
+  if (detection_count_ < kSpeedMinDetections) return 0.0;
   const Detection& newest = detections_[(detection_head_ + detection_count_ - 1) % kDetections];
   if (now - newest.t_s > config_.catch_flight_lost_s) return 0.0;
-  // The oldest detection within the window before the newest one.
-  const Detection* oldest = nullptr;
-  for (int k = detection_count_ - 2; k >= 0; --k) {
+  // The least-squares velocity of the detections within the window ending at the newest one.
+  int n = 0;
+  double st = 0.0, stt = 0.0;
+  Eigen::Vector3d sp = Eigen::Vector3d::Zero(), stp = Eigen::Vector3d::Zero();
+  for (int k = detection_count_ - 1; k >= 0; --k) {
     const Detection& d = detections_[(detection_head_ + k) % kDetections];
-    if (newest.t_s - d.t_s > kSpeedWindowS) break;
-    oldest = &d;
+    const double t = d.t_s - newest.t_s;  // <= 0
+    if (-t > kSpeedWindowS) break;
+    n += 1;
+    st += t;
+    stt += t * t;
+    sp += d.p_world;
+    stp += t * d.p_world;
   }
-  if (oldest == nullptr) return 0.0;
-  const double dt = newest.t_s - oldest->t_s;
-  return dt > 0.0 ? (newest.p_world - oldest->p_world).norm() / dt : 0.0;
+  const double den = n * stt - st * st;
+  if (n < kSpeedMinDetections || !(den > 0.0)) return 0.0;
+  return ((n * stp - st * sp) / den).norm();
 }
 
 bool CatchProbabilityPlanner::usable(const Eigen::Vector3d& p) const {
@@ -297,8 +310,8 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
     return finish(setpoint, input);
   }
 
-  const bool committed = has_target_ && config_.commit_s > 0.0 && target_t_s_ >= now &&
-                         target_t_s_ - now <= config_.commit_s;
+  const bool committed = has_target_ && config_.catch_commit_s > 0.0 && target_t_s_ >= now &&
+                         target_t_s_ - now <= config_.catch_commit_s;
   const Eigen::Vector3d& p0 = uav.p_world;
   const Eigen::Vector3d& v0 = uav.v_world;
   const double t_first = std::max(now, path->points.front().t_s);
@@ -468,6 +481,25 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
     target_t_s_ = weighted_t / weight;
     has_target_ = false;
     debug_.status = CatchPlanDebug::Status::kHedge;
+    debug_.target_t_s = target_t_s_;
+  } else if (config_.best_effort_when_unreachable && count > 0) {
+    // No candidate has a usable chance, and the reach model is conservative (the closed loop
+    // arrives a median 8% sooner, test_reach_model.cpp): fly to the least-late candidate, as
+    // fastest's best effort does, rather than hold.
+    const Candidate* least_late = &candidates_[0];
+    double least_lateness = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < count; ++k) {
+      const Candidate& c = candidates_[k];
+      const double lateness = reach_.min_time(p0, v0, c.p_world) - (c.t_s - now - config_.margin_s);
+      if (lateness < least_lateness) {
+        least_lateness = lateness;
+        least_late = &c;
+      }
+    }
+    target_ = least_late->p_world;
+    target_t_s_ = least_late->t_s;
+    has_target_ = true;
+    debug_.status = CatchPlanDebug::Status::kBestEffort;
     debug_.target_t_s = target_t_s_;
   } else {
     debug_.status = CatchPlanDebug::Status::kHold;

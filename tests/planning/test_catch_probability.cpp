@@ -58,9 +58,10 @@ struct Frame {
   }
 };
 
-// Feeds two frames 0.033 s apart so that the flight test sees the ball move.
+// Feeds three frames 0.033 s apart so that the flight test (>= 3 detections) sees the ball move.
 Setpoint plan_in_flight(CatchProbabilityPlanner& planner, double now, const Eigen::Vector3d& uav_p,
                         const prediction::BallState& ball, const prediction::PredictedPath& path) {
+  planner.plan(Frame(now - 0.066, uav_p, &ball, &path).input);
   planner.plan(Frame(now - 0.033, uav_p, &ball, &path).input);
   return planner.plan(Frame(now, uav_p, &ball, &path).input);
 }
@@ -119,6 +120,9 @@ TEST(CatchProbabilityPlanner, IsRegisteredAndAsksForTheCovariance) {
   bad = PlannerConfig{};
   bad.catch_flight_speed_m_s = 0.0;
   EXPECT_THROW(make_planner("catch-probability", bad), Error);
+  bad = PlannerConfig{};
+  bad.catch_commit_s = -0.1;
+  EXPECT_THROW(make_planner("catch-probability", bad), Error);
 }
 
 TEST(CatchProbabilityPlanner, AHeldOrCarriedBallIsCatMouseYaw) {
@@ -154,6 +158,68 @@ TEST(CatchProbabilityPlanner, AHeldOrCarriedBallIsCatMouseYaw) {
     ++followed;
   }
   EXPECT_GE(followed, 20);
+}
+
+TEST(CatchProbabilityPlanner, DepthNoiseOnAHeldBallStartsNoFlightAndAThrowStartsOneAtOnce) {
+  // A ball held 6 m ahead, detected with 9 cm of depth noise per frame (the sim's real-world
+  // stereo camera at 5.5-7.5 m): two-point differences read above catch_flight_speed_m_s.
+  const prediction::BallState thrown = thrown_ball(0.01, 0.1);
+  const prediction::PredictedPath path = predict(thrown);
+  CatchProbabilityPlanner planner;
+  planner.reset(hold_at(Eigen::Vector3d(0, 0, 2)));
+  std::mt19937 rng(7);
+  std::normal_distribution<double> depth(0.0, 0.09);
+  double largest_two_point = 0.0;
+  Eigen::Vector3d previous = Eigen::Vector3d::Constant(std::nan(""));
+  for (int k = 0; k < 60; ++k) {
+    const double now = -2.0 + 0.033 * k;
+    PlannerInput input = Frame(now, Eigen::Vector3d(0, 0, 2), &thrown, &path).input;
+    const Eigen::Vector3d seen = Eigen::Vector3d(6.0 + depth(rng), 0.3, 2.05);
+    if (previous.allFinite())
+      largest_two_point = std::max(largest_two_point, (seen - previous).norm() / 0.033);
+    previous = seen;
+    input.latest_detection_world = seen;
+    input.latest_detection_t_s = now;
+    planner.plan(input);
+    ASSERT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kNotInFlight)
+        << k << ": speed " << planner.last_plan().detected_speed_m_s;
+  }
+  ASSERT_GT(largest_two_point, PlannerConfig{}.catch_flight_speed_m_s);
+  // Released at t = 0 at 12 m/s: in flight by the third frame after the release.
+  int frames_to_flight = -1;
+  for (int k = 0; k < 6 && frames_to_flight < 0; ++k) {
+    const double now = 0.033 * k;
+    planner.plan(Frame(now, Eigen::Vector3d(0, 0, 2), &thrown, &path).input);
+    if (planner.last_plan().status != CatchPlanDebug::Status::kNotInFlight) frames_to_flight = k;
+  }
+  EXPECT_GE(frames_to_flight, 0);
+  EXPECT_LE(frames_to_flight, 2);
+}
+
+TEST(CatchProbabilityPlanner, NothingReachableFliesToTheLeastLatePointOnlyWithBestEffort) {
+  // The UAV 6 m to the side of the throw: no candidate is reachable, none has a chance.
+  const prediction::BallState ball = thrown_ball(0.01, 0.1);
+  const prediction::PredictedPath path = predict(ball);
+  const Eigen::Vector3d uav(0.0, 6.0, 2.0);
+  PlannerConfig best_effort;
+  best_effort.best_effort_when_unreachable = true;
+  CatchProbabilityPlanner holding, trying(best_effort);
+  PredictionPlanner fastest(PredictionPlanner::Mode::kFastest, best_effort);
+  holding.reset(hold_at(uav));
+  trying.reset(hold_at(uav));
+  fastest.reset(hold_at(uav));
+  const Setpoint held = plan_in_flight(holding, 0.2, uav, ball, path);
+  const Setpoint tried = plan_in_flight(trying, 0.2, uav, ball, path);
+  fastest.plan(Frame(0.2, uav, &ball, &path).input);
+  ASSERT_EQ(holding.last_plan().reachable, 0);
+  EXPECT_EQ(holding.last_plan().status, CatchPlanDebug::Status::kHold);
+  // Holding keeps the last target: cat-mouse-yaw's of the frames before the flight began.
+  EXPECT_GT((held.p_world - tried.p_world).norm(), 0.5);
+  EXPECT_EQ(trying.last_plan().status, CatchPlanDebug::Status::kBestEffort);
+  ASSERT_EQ(fastest.last_plan().status, PlanDebug::Status::kBestEffort);
+  // The same least-late point as fastest's, up to the sampling (5 ms of the ball's path).
+  EXPECT_NEAR(trying.last_plan().target_t_s, fastest.last_plan().target_t_s, 0.005 + 1e-9);
+  EXPECT_LT((tried.p_world - path.at(trying.last_plan().target_t_s).p_world).norm(), 1e-9);
 }
 
 TEST(CatchProbabilityPlanner, WithAnExactPathItTakesTheEarliestReachablePointAsFastestDoes) {

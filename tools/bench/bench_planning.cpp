@@ -2,7 +2,9 @@
 // 1 s of a throw towards the UAV), the planner's steady state (replanning every frame).
 //   BM_Plan/<planner>              the ball is reachable (shortest scans every sample)
 //   BM_Plan/<planner>/unreachable  the same throw 6 m to the side: nothing is reachable,
-//                                  every sample is tested (fastest's worst case)
+//                                  every sample is tested, then the least-late one is
+//                                  searched (best_effort_when_unreachable, as the throw
+//                                  scenario flies): the planners' worst case
 //   BM_Plan/<planner>/plane        with PlannerConfig::plane (scenario `plane`)
 // catch-probability plans on the path's covariance: its ball carries an ekf-drag-magnus-like
 // 10x10 covariance (path predicted with it) and is seen in flight before the timed loop.
@@ -41,14 +43,18 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   ball.t_s = 10.0;
   ball.p_world = Eigen::Vector3d(6.0, 0.5, 1.2);
   ball.v_world = Eigen::Vector3d(-6.5, -0.3, 5.5);
-  if (variant == Variant::kUnreachable) ball.p_world.y() += 6.0;
   PlannerConfig config;
+  if (variant == Variant::kUnreachable) {
+    ball.p_world.y() += 6.0;
+    config.best_effort_when_unreachable = true;
+  }
   if (variant == Variant::kPlane) {
     config.plane = intercept::planning::PlaneConstraint{Eigen::Vector3d::UnitX(), 0.5};
   }
   const auto planner = intercept::planning::make_planner(name, config);
   if (planner->uses_covariance()) {
-    // An ekf-drag-magnus-like 10x10 covariance (p, v, k, spin): the tube catch-probability plans on.
+    // An ekf-drag-magnus-like 10x10 covariance (p, v, k, spin): the tube catch-probability plans
+    // on.
     Eigen::VectorXd sigma(10);
     sigma << 0.02, 0.02, 0.02, 0.3, 0.3, 0.3, 0.01, 20.0, 20.0, 20.0;
     ball.covariance = sigma.array().square().matrix().asDiagonal();
@@ -71,12 +77,15 @@ void BM_Plan(benchmark::State& bench, const std::string& name, Variant variant) 
   image.offset_normalized = Eigen::Vector2d(0.7, 0.1);
   input.image = image;
   if (planner->uses_covariance()) {
-    // One earlier detection 0.3 m back: the ball is seen in flight (9 m/s), as in an episode.
-    PlannerInput earlier = input;
-    earlier.t_s -= 0.033;
-    earlier.latest_detection_world = ball.p_world - 0.033 * ball.v_world;
-    earlier.latest_detection_t_s = ball.t_s - 0.033;
-    planner->plan(earlier);
+    // Two earlier detections, 0.033 s apart: the ball is seen in flight (9 m/s), as in an
+    // episode (the flight test fits its speed over >= 3 detections).
+    for (const double back : {0.066, 0.033}) {
+      PlannerInput earlier = input;
+      earlier.t_s -= back;
+      earlier.latest_detection_world = ball.p_world - back * ball.v_world;
+      earlier.latest_detection_t_s = ball.t_s - back;
+      planner->plan(earlier);
+    }
   }
   for (auto _ : bench) {
     const Setpoint setpoint = planner->plan(input);

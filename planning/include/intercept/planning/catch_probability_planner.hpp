@@ -40,21 +40,23 @@
 //     sqrt(trace S) exceeds the catch radius), the UAV hedges: it flies to the P-weighted mean
 //     of the candidates, the point that keeps the probability mass it can reach, instead of
 //     committing to one point of the mean path or waiting. If no candidate has a probability
-//     above 0.05, the last target is kept (as fastest keeps it when nothing is reachable).
-//  6. Commit: once the ball is due at the current target within commit_s, the target only
-//     moves to the new path's point nearest to it (as PredictionPlanner: the reach model's
-//     latency would otherwise make the UAV's own spot "unreachable" at the end).
+//     above 0.05: with best_effort_when_unreachable (the throw and replay scenarios), the
+//     least-late candidate (as fastest's best effort); else the last target is kept (as
+//     fastest keeps it when nothing is reachable).
+//  6. Commit (catch_commit_s > 0; off by default): once the ball is due at the current target
+//     within catch_commit_s, the target only moves to the new path's point nearest to it.
 //  7. Yaw: faces the ball's predicted position now (horizontal bearing), which keeps it in
 //     the camera's view while the UAV moves.
 //
 // Not in free flight: until a flight begins the planner behaves as cat-mouse-yaw
 // (CatMousePlanner with yaw), once the ball has been seen slower than catch_flight_speed_m_s
-// for catch_hold_confirm_s (before that the UAV stays: a throw's first frames in the hand
-// must not send it towards the thrower). A flight begins when the latest detections move
-// faster than catch_flight_speed_m_s (over the last 0.1 s of detections) and there is a
-// predicted path; it ends when no detection came for catch_flight_lost_s and the predicted path
-// (if any) ends before now (a ball that left the view keeps its flight). A held or carried
-// ball (scenarios A-C, 0-1.2 m/s) never starts one.
+// for catch_hold_confirm_s (0 by default; before that the UAV stays). A flight begins when
+// the detections move faster than catch_flight_speed_m_s (the least-squares velocity of the
+// detections of the last 0.1 s, at least 3 of them: a two-point difference of a stereo
+// camera's depth at 6 m reads metres per second in the hand) and there is a predicted path; it ends
+// when no detection came for catch_flight_lost_s and the predicted path (if any) ends before now (a
+// ball that left the view keeps its flight). A held or carried ball (scenarios A-C, 0-1.2 m/s)
+// never starts one.
 //
 // Frames: ENU world, z up. Units SI. plan() never throws and never allocates (the candidate
 // buffers are sized to max_samples at construction).
@@ -91,6 +93,7 @@ struct CatchPlanDebug {
     kTarget,       ///< flew to the most probable candidate
     kHedge,        ///< the estimate is wide: flew to the probability-weighted mean
     kCommitted,    ///< within commit_s of the target: moved to the new path's nearest point
+    kBestEffort,   ///< nothing reachable with a usable chance: the least-late candidate
     kHold,         ///< in flight, nothing usable: the last target (or the hold point) kept
     kBadUavState,  ///< the UAV state was not finite: the last setpoint repeated
   };

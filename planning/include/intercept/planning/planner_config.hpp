@@ -106,8 +106,10 @@ struct PlannerConfig {
   /// crossings) are candidates, and every setpoint (hold points and feed-forward
   /// included) is projected onto it, so the UAV stays in the plane (scenario `plane`).
   std::optional<PlaneConstraint> plane;
-  /// shortest/fastest: with no reachable point, fly to the least-late one (the
-  /// smallest reach time minus ball time) instead of holding. Off: hold (the brief's rule).
+  /// shortest/fastest/catch-probability: with no reachable point (catch-probability: no
+  /// candidate with a chance above 0.05), fly to the least-late one (the smallest reach time
+  /// minus ball time) instead of holding. Off: hold (the brief's rule). The throw and replay
+  /// scenarios turn it on.
   bool best_effort_when_unreachable = false;
   /// catch-probability (catch_probability_planner.hpp): below this best catch probability the
   /// estimate counts as wide and the UAV hedges, in [0, 1] (0: never hedge).
@@ -116,11 +118,21 @@ struct PlannerConfig {
   /// the earliest wins, in [0, 1). 0.2 chosen on 200 throws of seed 2026 (0.02-0.5 tried).
   double catch_probability_tie = 0.2;
   /// catch-probability: a flight begins when the detections move faster than this [m/s]
-  /// (a held or carried ball in scenarios A-C moves at 0-1.2 m/s, a throw at 5-15 m/s).
-  double catch_flight_speed_m_s = 2.5;
+  /// (a held or carried ball in scenarios A-C moves at 0-1.2 m/s, a throw at 5-15 m/s; the
+  /// real-world camera's depth noise at 6 m, 9 cm per detection, reads 1.2 m/s of speed in a
+  /// held ball over the flight test's four detections).
+  double catch_flight_speed_m_s = 4.0;
   /// catch-probability: a ball seen slower than catch_flight_speed_m_s for this long is held
-  /// or carried, and the planner follows it as cat-mouse-yaw [s].
-  double catch_hold_confirm_s = 0.3;
+  /// or carried, and the planner follows it as cat-mouse-yaw; before that the UAV stays [s].
+  /// 0 (follow at once) since the flight test fits its speed over >= 3 detections: while
+  /// tuning (400 throws of seed 2026, real world), 0.3 s cost ekf-drag-magnus 2.3 and
+  /// ceres-drag-magnus 2.2 points of success.
+  double catch_hold_confirm_s = 0.0;
+  /// catch-probability: once the ball is due at the current target within this, the target
+  /// only moves to the new path's point nearest to it (as commit_s for fastest) [s]; 0 (the
+  /// default) re-chooses every frame: while tuning (400 throws of seed 2026, real world),
+  /// committing at 0.5 s cost ekf-drag-magnus 6.0 and ceres-drag-magnus 6.3 points of success.
+  double catch_commit_s = 0.0;
   /// catch-probability: also score candidates whose mean is unreachable, by the chance that the
   /// ball passes within the catch radius of the nearest reachable point (off: they score 0).
   bool catch_offset_candidates = true;
