@@ -285,8 +285,14 @@ Setpoint CatchProbabilityPlanner::plan(const PlannerInput& input) {
     return finish(setpoint, input);
   }
   if (!in_flight_) {
-    // Held, carried or not seen: cat-mouse-yaw. Its target becomes the hold when a flight starts.
-    const Setpoint setpoint = cat_mouse_.plan(input);
+    // Held, carried or not seen: cat-mouse-yaw, its setpoint at most catch_follow_step_m from
+    // the UAV. Its target becomes the hold when a flight starts.
+    Setpoint setpoint = cat_mouse_.plan(input);
+    const Eigen::Vector3d step = setpoint.p_world - uav.p_world;
+    const double step_m = step.norm();
+    if (config_.catch_follow_step_m > 0.0 && step_m > config_.catch_follow_step_m) {
+      setpoint.p_world = uav.p_world + (config_.catch_follow_step_m / step_m) * step;
+    }
     debug_.status = CatchPlanDebug::Status::kNotInFlight;
     has_target_ = false;
     target_ = setpoint.p_world;

@@ -80,6 +80,9 @@ void PlannerConfig::validate() const {
   if (!(std::isfinite(catch_hold_confirm_s) && catch_hold_confirm_s >= 0.0)) {
     fail("catch_hold_confirm_s", "finite and >= 0", catch_hold_confirm_s);
   }
+  if (!(std::isfinite(catch_follow_step_m) && catch_follow_step_m >= 0.0)) {
+    fail("catch_follow_step_m", "finite and >= 0", catch_follow_step_m);
+  }
   if (!(std::isfinite(catch_commit_s) && catch_commit_s >= 0.0)) {
     fail("catch_commit_s", "finite and >= 0", catch_commit_s);
   }

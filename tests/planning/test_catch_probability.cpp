@@ -121,6 +121,9 @@ TEST(CatchProbabilityPlanner, IsRegisteredAndAsksForTheCovariance) {
   bad.catch_flight_speed_m_s = 0.0;
   EXPECT_THROW(make_planner("catch-probability", bad), Error);
   bad = PlannerConfig{};
+  bad.catch_follow_step_m = -1.0;
+  EXPECT_THROW(make_planner("catch-probability", bad), Error);
+  bad = PlannerConfig{};
   bad.catch_commit_s = -0.1;
   EXPECT_THROW(make_planner("catch-probability", bad), Error);
 }
@@ -152,7 +155,12 @@ TEST(CatchProbabilityPlanner, AHeldOrCarriedBallIsCatMouseYaw) {
     }
     const Setpoint b = cat_mouse_yaw.plan(input);
     EXPECT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kNotInFlight) << k;
-    EXPECT_EQ(a.p_world, b.p_world) << k;
+    // cat-mouse-yaw's setpoint (the ball, 3.4 m away), at most catch_follow_step_m from the UAV.
+    const Eigen::Vector3d step = b.p_world - Eigen::Vector3d(0, 0, 2);
+    const double limit = PlannerConfig{}.catch_follow_step_m;
+    ASSERT_GT(step.norm(), limit);
+    EXPECT_LT((a.p_world - (Eigen::Vector3d(0, 0, 2) + limit * step.normalized())).norm(), 1e-12)
+        << k;
     EXPECT_EQ(a.yaw_rad, b.yaw_rad) << k;
     EXPECT_EQ(a.v_world, b.v_world) << k;
     ++followed;

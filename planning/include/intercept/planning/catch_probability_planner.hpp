@@ -49,14 +49,14 @@
 //     the camera's view while the UAV moves.
 //
 // Not in free flight: until a flight begins the planner behaves as cat-mouse-yaw
-// (CatMousePlanner with yaw), once the ball has been seen slower than catch_flight_speed_m_s
-// for catch_hold_confirm_s (0 by default; before that the UAV stays). A flight begins when
-// the detections move faster than catch_flight_speed_m_s (the least-squares velocity of the
-// detections of the last 0.1 s, at least 3 of them: a two-point difference of a stereo
-// camera's depth at 6 m reads metres per second in the hand) and there is a predicted path; it ends
-// when no detection came for catch_flight_lost_s and the predicted path (if any) ends before now (a
-// ball that left the view keeps its flight). A held or carried ball (scenarios A-C, 0-1.2 m/s)
-// never starts one.
+// (CatMousePlanner with yaw; its setpoint at most catch_follow_step_m from the UAV), once the ball
+// has been seen slower than catch_flight_speed_m_s for catch_hold_confirm_s (0 by default; before
+// that the UAV stays). A flight begins when the detections move faster than catch_flight_speed_m_s
+// (the least-squares velocity of the detections of the last 0.1 s, at least 3 of them: a two-point
+// difference of a stereo camera's depth at 6 m reads metres per second in the hand) and there is a
+// predicted path; it ends when no detection came for catch_flight_lost_s and the predicted path (if
+// any) ends before now (a ball that left the view keeps its flight). A held or carried ball
+// (scenarios A-C, 0-1.2 m/s) never starts one.
 //
 // Frames: ENU world, z up. Units SI. plan() never throws and never allocates (the candidate
 // buffers are sized to max_samples at construction).

@@ -128,6 +128,14 @@ struct PlannerConfig {
   /// tuning (400 throws of seed 2026, real world), 0.3 s cost ekf-drag-magnus 2.3 and
   /// ceres-drag-magnus 2.2 points of success.
   double catch_hold_confirm_s = 0.0;
+  /// catch-probability: while it follows a held or carried ball (cat-mouse-yaw), its setpoint
+  /// lies at most this far from the UAV [m] (0: no limit). cat-mouse-yaw's setpoint is the ball:
+  /// a step of 6 m towards a thrower's hand saturates the position controller at full tilt,
+  /// which pitches the camera down as the ball is released upwards, and the ball leaves the
+  /// view. 1.5 m chosen on 400 throws each of seeds 2026 and 2028 (real world): 1-2 m lifted
+  /// ekf-drag-magnus by 6.0-8.6 points on both against no limit (seed 2026: 0.3 m +1.5, 3 m
+  /// +2.7).
+  double catch_follow_step_m = 1.5;
   /// catch-probability: once the ball is due at the current target within this, the target
   /// only moves to the new path's point nearest to it (as commit_s for fastest) [s]; 0 (the
   /// default) re-chooses every frame: while tuning (400 throws of seed 2026, real world),
