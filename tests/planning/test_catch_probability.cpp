@@ -129,43 +129,50 @@ TEST(CatchProbabilityPlanner, IsRegisteredAndAsksForTheCovariance) {
 }
 
 TEST(CatchProbabilityPlanner, AHeldOrCarriedBallIsCatMouseYaw) {
-  CatchProbabilityPlanner planner;
-  CatMousePlanner cat_mouse_yaw(PlannerConfig{}, true);
-  const Setpoint hold = hold_at(Eigen::Vector3d(0, 0, 2));
-  planner.reset(hold);
-  cat_mouse_yaw.reset(hold);
-  // Carried across the view at 1.2 m/s (scenario B/C), with an (irrelevant) estimate.
-  const prediction::BallState ball = thrown_ball(0.01, 0.1);
-  const prediction::PredictedPath path = predict(ball);
-  int followed = 0;
-  for (int k = 0; k < 30; ++k) {
-    const double now = 0.033 * k;
-    PlannerInput input = Frame(now, Eigen::Vector3d(0, 0, 2), &ball, &path).input;
-    input.latest_detection_world = Eigen::Vector3d(3.0, -1.5 + 1.2 * now, 1.5);
-    input.latest_detection_t_s = now;
-    ImageObservation image;
-    image.offset_normalized = Eigen::Vector2d(k % 2 == 0 ? 0.8 : 0.1, 0.0);
-    input.image = image;
-    const Setpoint a = planner.plan(input);
-    if (now < PlannerConfig{}.catch_hold_confirm_s) {
-      // Not yet known to be held: the UAV stays (a throw's hand phase looks the same).
-      EXPECT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kConfirming) << k;
-      EXPECT_EQ(a.p_world, hold.p_world) << k;
-      continue;
+  // The default follows at once; with catch_hold_confirm_s the UAV first stays that long.
+  for (const double confirm_s : {PlannerConfig{}.catch_hold_confirm_s, 0.3}) {
+    SCOPED_TRACE(confirm_s);
+    PlannerConfig config;
+    config.catch_hold_confirm_s = confirm_s;
+    CatchProbabilityPlanner planner(config);
+    CatMousePlanner cat_mouse_yaw(config, true);
+    const Setpoint hold = hold_at(Eigen::Vector3d(0, 0, 2));
+    planner.reset(hold);
+    cat_mouse_yaw.reset(hold);
+    // Carried across the view at 1.2 m/s (scenario B/C), with an (irrelevant) estimate.
+    const prediction::BallState ball = thrown_ball(0.01, 0.1);
+    const prediction::PredictedPath path = predict(ball);
+    int followed = 0;
+    for (int k = 0; k < 30; ++k) {
+      const double now = 0.033 * k;
+      PlannerInput input = Frame(now, Eigen::Vector3d(0, 0, 2), &ball, &path).input;
+      input.latest_detection_world = Eigen::Vector3d(3.0, -1.5 + 1.2 * now, 1.5);
+      input.latest_detection_t_s = now;
+      ImageObservation image;
+      image.offset_normalized = Eigen::Vector2d(k % 2 == 0 ? 0.8 : 0.1, 0.0);
+      input.image = image;
+      const Setpoint a = planner.plan(input);
+      if (now < confirm_s) {
+        // Not yet known to be held: the UAV stays (a throw's hand phase looks the same).
+        EXPECT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kConfirming) << k;
+        EXPECT_EQ(a.p_world, hold.p_world) << k;
+        continue;
+      }
+      const Setpoint b = cat_mouse_yaw.plan(input);
+      EXPECT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kNotInFlight) << k;
+      // cat-mouse-yaw's setpoint (the ball, 3.4 m away), at most catch_follow_step_m from the UAV.
+      const Eigen::Vector3d step = b.p_world - Eigen::Vector3d(0, 0, 2);
+      const double limit = PlannerConfig{}.catch_follow_step_m;
+      ASSERT_GT(step.norm(), limit);
+      EXPECT_LT((a.p_world - (Eigen::Vector3d(0, 0, 2) + limit * step.normalized())).norm(), 1e-12)
+          << k;
+      EXPECT_EQ(a.yaw_rad, b.yaw_rad) << k;
+      EXPECT_EQ(a.v_world, b.v_world) << k;
+      ++followed;
     }
-    const Setpoint b = cat_mouse_yaw.plan(input);
-    EXPECT_EQ(planner.last_plan().status, CatchPlanDebug::Status::kNotInFlight) << k;
-    // cat-mouse-yaw's setpoint (the ball, 3.4 m away), at most catch_follow_step_m from the UAV.
-    const Eigen::Vector3d step = b.p_world - Eigen::Vector3d(0, 0, 2);
-    const double limit = PlannerConfig{}.catch_follow_step_m;
-    ASSERT_GT(step.norm(), limit);
-    EXPECT_LT((a.p_world - (Eigen::Vector3d(0, 0, 2) + limit * step.normalized())).norm(), 1e-12)
-        << k;
-    EXPECT_EQ(a.yaw_rad, b.yaw_rad) << k;
-    EXPECT_EQ(a.v_world, b.v_world) << k;
-    ++followed;
+    EXPECT_GE(followed, 20);
+    EXPECT_EQ(followed, confirm_s > 0.0 ? 20 : 30);
   }
-  EXPECT_GE(followed, 20);
 }
 
 TEST(CatchProbabilityPlanner, DepthNoiseOnAHeldBallStartsNoFlightAndAThrowStartsOneAtOnce) {
