@@ -382,6 +382,10 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
       start_flight(measurement);
       return result;
     case UpdateStatus::kOutlier: {
+      // A run is in time order: a sample not after the run's newest (the same frame
+      // twice, or an earlier one) does not extend it. Replayed, it would be stale, and
+      // the update would report kStale for an estimate the earlier replays had changed.
+      if (rejected_.size() > 0 && !(measurement.t_s > rejected_.newest().t_s)) return result;
       rejected_.push(measurement);
       if (rejected_.size() >= confirm) {
         const auto run = rejected_.newest(confirm, scratch_);

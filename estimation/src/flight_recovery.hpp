@@ -19,7 +19,8 @@
 // Rules, per update (after the wrapped estimator's own update):
 //   1. rejected run: kOutlier samples since the last accepted one are kept
 //      (kNumericalFailure neither extends nor ends the run: a sample the
-//      estimator could not process says nothing of the flight); once the
+//      estimator could not process says nothing of the flight; nor does one
+//      not after the run's newest, so the run is in time order); once the
 //      newest confirm_samples of them pass the
 //      arc test, the estimator is reset and fed those samples (a bounce, a hit,
 //      a release the gate refused). When the run and the flight's accepted
@@ -174,6 +175,8 @@ class RecoveringEstimator final : public Estimator {
     void push(const Measurement& m);
     void clear() { size_ = 0; }
     std::size_t size() const { return size_; }
+    // The newest sample; size() > 0.
+    const Measurement& newest() const { return slots_[(head_ + kCapacity - 1) % kCapacity]; }
     // Copies the newest `count` samples, oldest first, into out (contiguous).
     std::span<const Measurement> newest(std::size_t count,
                                         std::array<Measurement, kCapacity>& out) const;
