@@ -225,10 +225,7 @@ Eigen::Vector3d CatchProbabilityPlanner::project(const Eigen::Vector3d& p) const
 Setpoint CatchProbabilityPlanner::finish(Setpoint setpoint, const PlannerInput& input) {
   setpoint.p_world = project(setpoint.p_world);
   tracker_->apply(feedforward_, input.t_s, input.uav, setpoint);
-  if (config_.plane) {
-    setpoint.v_world -= plane_.normal.dot(setpoint.v_world) * plane_.normal;
-    setpoint.a_world -= plane_.normal.dot(setpoint.a_world) * plane_.normal;
-  }
+  if (config_.plane) detail::keep_in_plane(plane_, setpoint);
   if (!setpoint.finite()) setpoint = has_target_ && target_.allFinite() ? last_ : hold_;
   last_ = setpoint;
   return setpoint;

@@ -33,6 +33,13 @@ inline Eigen::Vector3d project_onto(const PlaneConstraint& unit, const Eigen::Ve
   return p - (unit.normal.dot(p) - unit.offset_m) * unit.normal;
 }
 
+/// The setpoint's feed-forward velocity and acceleration without their components along the
+/// unit normal (the UAV stays in the plane).
+inline void keep_in_plane(const PlaneConstraint& unit, Setpoint& setpoint) {
+  setpoint.v_world -= unit.normal.dot(setpoint.v_world) * unit.normal;
+  setpoint.a_world -= unit.normal.dot(setpoint.a_world) * unit.normal;
+}
+
 inline bool finite_state(const UavState& uav) {
   return uav.p_world.allFinite() && uav.v_world.allFinite() && std::isfinite(uav.yaw_rad);
 }

@@ -260,10 +260,7 @@ Setpoint PredictionPlanner::plan(const PlannerInput& input) {
   setpoint.p_world = has_target_ ? target_ : hold_.p_world;
   setpoint.yaw_rad = yaw_rad_;
   tracker_->apply(feedforward_, now, uav, setpoint);
-  if (config_.plane) {
-    setpoint.v_world -= plane_.normal.dot(setpoint.v_world) * plane_.normal;
-    setpoint.a_world -= plane_.normal.dot(setpoint.a_world) * plane_.normal;
-  }
+  if (config_.plane) detail::keep_in_plane(plane_, setpoint);
   debug_.reach_time_s = reach_.min_time(uav.p_world, uav.v_world, setpoint.p_world);
   if (!setpoint.finite()) {
     setpoint = has_target_ && target_.allFinite() ? last_ : hold_;

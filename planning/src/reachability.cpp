@@ -18,11 +18,17 @@ constexpr double kOnePlusSqrt2 = 1.0 + std::numbers::sqrt2;
 constexpr double kTinyDistance = 1e-9;
 constexpr double kTinySpeed = 1e-9;
 
-void require(bool ok, const char* field, double value) {
+// Throws "<owner>: <field> must be <condition>, got <value>" unless ok.
+void require(bool ok, const char* owner, const char* field, const std::string& condition,
+             double value) {
   if (ok) return;
   std::ostringstream message;
-  message << "UavLimits: " << field << " must be finite and > 0, got " << value;
+  message << owner << ": " << field << " must be " << condition << ", got " << value;
   throw Error(message.str());
+}
+
+void require(bool ok, const char* field, double value) {
+  require(ok, "UavLimits", field, "finite and > 0", value);
 }
 
 bool positive(double x) { return std::isfinite(x) && x > 0.0; }
@@ -257,25 +263,19 @@ void UavLimits::validate() const {
           max_acceleration_down_m_s2);
   require(positive(max_yaw_rate_rad_s), "max_yaw_rate_rad_s", max_yaw_rate_rad_s);
   require(positive(gravity_m_s2), "gravity_m_s2", gravity_m_s2);
-  if (!(std::isfinite(linear_drag_per_s) && linear_drag_per_s >= 0.0)) {
-    std::ostringstream message;
-    message << "UavLimits: linear_drag_per_s must be finite and >= 0, got " << linear_drag_per_s;
-    throw Error(message.str());
-  }
-  if (!(max_acceleration_down_m_s2 < gravity_m_s2)) {
-    std::ostringstream message;
-    message << "UavLimits: max_acceleration_down_m_s2 must be < gravity_m_s2 (" << gravity_m_s2
-            << "), got " << max_acceleration_down_m_s2;
-    throw Error(message.str());
+  require(std::isfinite(linear_drag_per_s) && linear_drag_per_s >= 0.0, "UavLimits",
+          "linear_drag_per_s", "finite and >= 0", linear_drag_per_s);
+  {
+    std::ostringstream bound;
+    bound << "< gravity_m_s2 (" << gravity_m_s2 << ")";
+    require(max_acceleration_down_m_s2 < gravity_m_s2, "UavLimits", "max_acceleration_down_m_s2",
+            bound.str(), max_acceleration_down_m_s2);
   }
   require(positive(max_thrust_acceleration_m_s2), "max_thrust_acceleration_m_s2",
           max_thrust_acceleration_m_s2);
-  if (!(std::isfinite(max_tilt_rad) && max_tilt_rad > 0.0 &&
-        max_tilt_rad < 0.5 * std::numbers::pi)) {
-    std::ostringstream message;
-    message << "UavLimits: max_tilt_rad must be in (0, pi/2), got " << max_tilt_rad;
-    throw Error(message.str());
-  }
+  require(
+      std::isfinite(max_tilt_rad) && max_tilt_rad > 0.0 && max_tilt_rad < 0.5 * std::numbers::pi,
+      "UavLimits", "max_tilt_rad", "in (0, pi/2)", max_tilt_rad);
   if (!(vertical_acceleration_up_m_s2() > 0.0)) {
     std::ostringstream message;
     message << "UavLimits: max_thrust_acceleration_m_s2 must exceed the hypotenuse of gravity and "
@@ -284,11 +284,8 @@ void UavLimits::validate() const {
             << max_thrust_acceleration_m_s2;
     throw Error(message.str());
   }
-  if (!(std::isfinite(response_latency_s) && response_latency_s >= 0.0)) {
-    std::ostringstream message;
-    message << "UavLimits: response_latency_s must be finite and >= 0, got " << response_latency_s;
-    throw Error(message.str());
-  }
+  require(std::isfinite(response_latency_s) && response_latency_s >= 0.0, "UavLimits",
+          "response_latency_s", "finite and >= 0", response_latency_s);
 }
 
 void ReachabilityOptions::validate() const {
@@ -296,24 +293,13 @@ void ReachabilityOptions::validate() const {
   if (kind != ReachModelKind::kBangCoastBang && kind != ReachModelKind::kPaperConstantSpeed) {
     throw Error("ReachabilityOptions: unknown kind " + std::to_string(static_cast<int>(kind)));
   }
-  if (!(acceleration_scale > 0.0 && acceleration_scale <= 1.0)) {
-    std::ostringstream message;
-    message << "ReachabilityOptions: acceleration_scale must be in (0, 1], got "
-            << acceleration_scale;
-    throw Error(message.str());
-  }
-  if (!(vertical_acceleration_scale > 0.0 && vertical_acceleration_scale <= 1.0)) {
-    std::ostringstream message;
-    message << "ReachabilityOptions: vertical_acceleration_scale must be in (0, 1], got "
-            << vertical_acceleration_scale;
-    throw Error(message.str());
-  }
-  if (!positive(paper_speed_m_s)) {
-    std::ostringstream message;
-    message << "ReachabilityOptions: paper_speed_m_s must be finite and > 0, got "
-            << paper_speed_m_s;
-    throw Error(message.str());
-  }
+  require(acceleration_scale > 0.0 && acceleration_scale <= 1.0, "ReachabilityOptions",
+          "acceleration_scale", "in (0, 1]", acceleration_scale);
+  require(vertical_acceleration_scale > 0.0 && vertical_acceleration_scale <= 1.0,
+          "ReachabilityOptions", "vertical_acceleration_scale", "in (0, 1]",
+          vertical_acceleration_scale);
+  require(positive(paper_speed_m_s), "ReachabilityOptions", "paper_speed_m_s", "finite and > 0",
+          paper_speed_m_s);
 }
 
 // --- AxisProfile --------------------------------------------------------------------------------

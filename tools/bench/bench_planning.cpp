@@ -112,37 +112,34 @@ std::vector<ReachCase> reach_cases(const intercept::planning::ReachabilityModel&
   return cases;
 }
 
-void BM_ReachCanReach(benchmark::State& bench) {
+// One call of `call(model, case)` per iteration, over the 256 cases in turn.
+template <typename Call>
+void reach_benchmark(benchmark::State& bench, Call call) {
   const intercept::planning::ReachabilityModel model;
   const std::vector<ReachCase> cases = reach_cases(model);
   std::size_t i = 0;
-  for (auto _ : bench) {
-    const ReachCase& c = cases[i++ & 255];
+  for (auto _ : bench) call(model, cases[i++ & 255]);
+}
+
+void BM_ReachCanReach(benchmark::State& bench) {
+  reach_benchmark(bench, [](const auto& model, const ReachCase& c) {
     benchmark::DoNotOptimize(model.can_reach(c.p, c.v, c.q, c.t));
-  }
+  });
 }
 BENCHMARK(BM_ReachCanReach);
 
 void BM_ReachMinTime(benchmark::State& bench) {
-  const intercept::planning::ReachabilityModel model;
-  const std::vector<ReachCase> cases = reach_cases(model);
-  std::size_t i = 0;
-  for (auto _ : bench) {
-    const ReachCase& c = cases[i++ & 255];
+  reach_benchmark(bench, [](const auto& model, const ReachCase& c) {
     benchmark::DoNotOptimize(model.min_time(c.p, c.v, c.q));
-  }
+  });
 }
 BENCHMARK(BM_ReachMinTime);
 
 void BM_ReachProfile(benchmark::State& bench) {
-  const intercept::planning::ReachabilityModel model;
-  const std::vector<ReachCase> cases = reach_cases(model);
-  std::size_t i = 0;
-  for (auto _ : bench) {
-    const ReachCase& c = cases[i++ & 255];
+  reach_benchmark(bench, [](const auto& model, const ReachCase& c) {
     const intercept::planning::ReachProfile profile = model.profile(c.p, c.v, c.q);
     benchmark::DoNotOptimize(profile.time_s);
-  }
+  });
 }
 BENCHMARK(BM_ReachProfile);
 
