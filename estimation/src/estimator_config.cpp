@@ -4,6 +4,7 @@
 #include <sstream>
 #include <string>
 
+#include "flight_recovery.hpp"
 #include "intercept/prediction/error.hpp"
 
 namespace intercept::estimation {
@@ -27,6 +28,7 @@ bool non_negative(double x) { return std::isfinite(x) && x >= 0.0; }
 void RecoveryOptions::validate() const {
   require(confirm_samples >= 3 && confirm_samples <= 16, "recovery", "confirm_samples",
           "in [3, 16]", confirm_samples);
+  static_assert(detail::kRecoveryCapacity == 32, "the message below names the bound");
   require(young_samples >= 4 && young_samples <= 32, "recovery", "young_samples", "in [4, 32]",
           young_samples);
   require(start_window >= 3 && start_window <= 16, "recovery", "start_window", "in [3, 16]",

@@ -50,12 +50,7 @@ std::vector<std::string> estimator_names() {
 }
 
 bool uses_flight_prior(const std::string& name) {
-  const std::vector<std::string> names = estimator_names();
-  if (std::find(names.begin(), names.end(), name) == names.end()) {
-    make_estimator(name, EstimatorConfig{});  // throws the "unknown estimator" error
-  }
-  return name != "paper-queue" && name != "ekf-ballistic" && name != "ekf-drag" &&
-         name != "ukf-drag";
+  return make_estimator(name, EstimatorConfig{})->uses_flight_prior();
 }
 
 }  // namespace intercept::estimation

@@ -22,8 +22,11 @@
 // The first state has no prior of its own (flat): positions come from the
 // measurements and velocities from the dynamics.
 //
-// Learned prior (EstimatorConfig::prior, flight_prior.hpp): smoother takes its k
-// marginal N(mean_k, sigma_k^2) in place of k_prior_mean / k_prior_sigma.
+// Learned prior (EstimatorConfig::prior, flight_prior.hpp), conditioned on the
+// two-point velocity v of the second state when it has a conditional part
+// (condition_on_velocity, background: the k_prior_* and spin_prior_sigma
+// above): smoother takes its k marginal N(mean_k, sigma_k^2) in place of
+// k_prior_mean / k_prior_sigma.
 // smoother-magnus takes the whole Gaussian over [k, spin in the velocity frame]
 // (a "drag" prior: its k marginal only, the spin prior as without one): when
 // the second state arrives, its two-point velocity v (the first velocity the
@@ -74,6 +77,7 @@
 
 #include "covariance_guard.hpp"
 #include "estimator_factories.hpp"
+#include "gated_estimator.hpp"
 #include "trajectory_fitter.hpp"
 
 namespace intercept::estimation {
@@ -295,7 +299,7 @@ struct Node {
 };
 
 template <int kShared>
-class FixedLagSmoother final : public Estimator {
+class FixedLagSmoother final : public detail::GatedEstimator {
   static_assert(kShared == 1 || kShared == 4, "shared parameters: k, or [k, w]");
   static constexpr bool kWithSpin = kShared == 4;
   static constexpr int kN = 6 + kShared;      // [x, s]
@@ -324,13 +328,6 @@ class FixedLagSmoother final : public Estimator {
     solver_options_.minimizer_progress_to_stdout = false;
     solver_options_.callbacks.push_back(&stop_when_exact_);
     reset();
-  }
-
-  UpdateResult update_without_gate(const Measurement& measurement) override {
-    gate_open_ = true;
-    const UpdateResult result = update(measurement);
-    gate_open_ = false;
-    return result;
   }
 
   UpdateResult update(const Measurement& measurement) override {
@@ -367,7 +364,7 @@ class FixedLagSmoother final : public Estimator {
     detail::FlightState predicted;
     const bool have_prediction = predict_newest(m, measurement.R, predicted, result);
     if (has_estimate_ && have_prediction && !(result.innovation_nis <= common_.gate_chi2) &&
-        !gate_open_) {
+        !gate_open()) {
       result.status = UpdateStatus::kOutlier;
       return result;
     }
@@ -386,7 +383,7 @@ class FixedLagSmoother final : public Estimator {
         added.x[i] = m.p_world[i];
         added.x[3 + i] = v[i];
       }
-      if constexpr (kWithSpin) use_learned_spin_prior(v);
+      use_learned_prior(v);
     } else {
       for (int i = 0; i < 3; ++i) {
         added.x[i] = have_prediction ? predicted.p_world[i] : m.p_world[i];
@@ -477,6 +474,7 @@ class FixedLagSmoother final : public Estimator {
   }
 
   std::string name() const override { return kWithSpin ? "smoother-magnus" : "smoother"; }
+  bool uses_flight_prior() const override { return true; }
 
  private:
   static prediction::FlightModel::Options model_options(prediction::FlightModel::Options o) {
@@ -510,23 +508,36 @@ class FixedLagSmoother final : public Estimator {
     return prior;
   }
 
-  // smoother-magnus with a learned spin prior: the whole Gaussian over [k, w]
-  // in the world frame of the first velocity v (see the header); w starts at its mean.
-  void use_learned_spin_prior(const Eigen::Vector3d& v_world) {
-    if (!learned_prior_ || !learned_prior_->has_spin()) return;
-    const WorldSpinPrior world = spin_prior_in_world(*learned_prior_, v_world);
-    typename SharedGaussian<kShared>::Mat C;
-    C(0, 0) = learned_prior_->covariance(0, 0);
-    C.template block<1, 3>(0, 1) = world.k_cross;
-    C.template block<3, 1>(1, 0) = world.k_cross.transpose();
-    C.template bottomRightCorner<3, 3>() = world.covariance;
-    const Eigen::LLT<typename SharedGaussian<kShared>::Mat> llt(C);
-    if (llt.info() != Eigen::Success || !v_world.allFinite()) return;  // keep the default
+  // The learned prior at the first velocity v (see the header), conditioned on
+  // v when it has a conditional part: smoother and a "drag" prior, its k
+  // marginal; smoother-magnus, the whole Gaussian over [k, w] in the world
+  // frame of v, w starting at its mean.
+  void use_learned_prior(const Eigen::Vector3d& v_world) {
+    if (!learned_prior_ || !v_world.allFinite()) return;
+    const FlightPrior learned =
+        condition_on_velocity(*learned_prior_, v_world, options_.k_prior_mean,
+                              options_.k_prior_sigma, options_.spin_prior_sigma);
     SharedGaussian<kShared>& gaussian = shared_prior_.gaussian;
-    gaussian.A = llt.matrixL().solve(SharedGaussian<kShared>::Mat::Identity());
-    gaussian.mean[0] = learned_prior_->k_mean();
-    gaussian.mean.template tail<3>() = world.mean;
-    for (int i = 1; i < kShared; ++i) shared_[static_cast<std::size_t>(i)] = gaussian.mean[i];
+    if constexpr (kWithSpin) {
+      if (learned.has_spin()) {
+        const WorldSpinPrior world = spin_prior_in_world(learned, v_world);
+        typename SharedGaussian<kShared>::Mat C;
+        C(0, 0) = learned.covariance(0, 0);
+        C.template block<1, 3>(0, 1) = world.k_cross;
+        C.template block<3, 1>(1, 0) = world.k_cross.transpose();
+        C.template bottomRightCorner<3, 3>() = world.covariance;
+        const Eigen::LLT<typename SharedGaussian<kShared>::Mat> llt(C);
+        if (llt.info() != Eigen::Success) return;  // keep the default
+        gaussian.A = llt.matrixL().solve(SharedGaussian<kShared>::Mat::Identity());
+        gaussian.mean[0] = learned.k_mean();
+        gaussian.mean.template tail<3>() = world.mean;
+        for (int i = 0; i < kShared; ++i) shared_[static_cast<std::size_t>(i)] = gaussian.mean[i];
+        return;
+      }
+    }
+    gaussian.mean[0] = learned.k_mean();
+    gaussian.A(0, 0) = 1.0 / learned.k_sigma();
+    shared_[0] = gaussian.mean[0];
   }
 
   Node<kShared>& node(int i) {
@@ -716,9 +727,7 @@ class FixedLagSmoother final : public Estimator {
   bool has_prior_ = false;
   bool has_estimate_ = false;
   MatN covariance_ = MatN::Zero();
-  double track_start_s_ = 0.0;
-  bool gate_open_ =
-      false;  // update_without_gate() in progress  // the first measurement since the last reset
+  double track_start_s_ = 0.0;  // the first measurement since the last reset
 };
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -26,9 +27,78 @@ Eigen::Vector4d to_parameters(const PriorSample& sample) {
   return y;
 }
 
+// The floors F of the header's mixture (and of fit_flight_prior's diagonal).
+void add_floors(Eigen::Matrix4d& covariance) {
+  covariance(0, 0) = std::max(covariance(0, 0), kKFloorSigma * kKFloorSigma);
+  for (int i = 1; i < 4; ++i) {
+    covariance(i, i) = std::max(covariance(i, i), kSpinFloorSigma * kSpinFloorSigma);
+  }
+}
+
+bool positive_finite(double x) { return std::isfinite(x) && x > 0.0; }
+
 }  // namespace
 
 double FlightPrior::k_sigma() const { return std::sqrt(covariance(0, 0)); }
+
+Eigen::Vector2d prior_features(const Eigen::Vector3d& v_world) {
+  return {v_world.head<2>().norm(), v_world.z()};
+}
+
+FlightPrior condition_on_velocity(const FlightPrior& prior, const Eigen::Vector3d& v_world,
+                                  const Eigen::Vector4d& background_mean,
+                                  const Eigen::Matrix4d& background_covariance) {
+  FlightPrior out = prior;
+  out.conditional.reset();
+  if (!prior.conditional || !v_world.allFinite()) return out;
+  const ConditionalPrior& c = *prior.conditional;
+  const Eigen::Vector2d x = prior_features(v_world);
+  // Weighted first and second moments about the background mean (stable sums).
+  double total = c.background_weight;
+  Eigen::Vector4d first = Eigen::Vector4d::Zero();
+  Eigen::Matrix4d second = c.background_weight * background_covariance;
+  for (const PriorComponent& component : c.components) {
+    const Eigen::Vector2d z = (component.features - x).cwiseQuotient(c.bandwidth);
+    const double w = std::exp(-0.5 * z.squaredNorm());
+    if (!(w > 0.0)) continue;
+    const Eigen::Vector4d d = component.parameters - background_mean;
+    total += w;
+    first += w * d;
+    second += w * d * d.transpose();
+  }
+  if (!(total > 0.0)) return out;  // no background and every component out of reach
+  const Eigen::Vector4d offset = first / total;
+  Eigen::Matrix4d covariance = second / total - offset * offset.transpose();
+  covariance = 0.5 * (covariance + covariance.transpose()).eval();
+  add_floors(covariance);
+  out.mean = background_mean + offset;
+  out.mean[0] = std::max(out.mean[0], 0.0);
+  out.covariance = covariance;
+  return out;
+}
+
+FlightPrior condition_on_velocity(const FlightPrior& prior, const Eigen::Vector3d& v_world,
+                                  double k_mean, double k_sigma, double spin_sigma) {
+  const Eigen::Vector4d mean(k_mean, 0.0, 0.0, 0.0);
+  const Eigen::Vector4d variances(k_sigma * k_sigma, spin_sigma * spin_sigma,
+                                  spin_sigma * spin_sigma, spin_sigma * spin_sigma);
+  return condition_on_velocity(prior, v_world, mean, variances.asDiagonal().toDenseMatrix());
+}
+
+void PriorOptions::validate() const {
+  if (!positive_finite(spin_sigma_drag)) {
+    throw Error("prior: spin_sigma_drag must be finite and > 0");
+  }
+  if (!positive_finite(component_max_spin_sigma)) {
+    throw Error("prior: component_max_spin_sigma must be finite and > 0");
+  }
+  if (!positive_finite(bandwidth[0]) || !positive_finite(bandwidth[1])) {
+    throw Error("prior: bandwidth must be finite and > 0 [m/s]");
+  }
+  if (!(std::isfinite(background_weight) && background_weight >= 0.0)) {
+    throw Error("prior: background_weight must be finite and >= 0");
+  }
+}
 
 void FlightPrior::validate() const {
   if (model != "drag" && model != "drag-magnus") {
@@ -46,6 +116,24 @@ void FlightPrior::validate() const {
   }
   if (Eigen::LLT<Eigen::Matrix4d>(covariance).info() != Eigen::Success) {
     throw Error("prior: covariance must be positive definite");
+  }
+  if (!conditional) return;
+  if (!has_spin()) throw Error("prior: a \"drag\" prior has no conditional part");
+  const ConditionalPrior& c = *conditional;
+  if (c.components.empty()) throw Error("prior: conditional: no components");
+  if (!positive_finite(c.bandwidth[0]) || !positive_finite(c.bandwidth[1])) {
+    throw Error("prior: conditional: bandwidth must be finite and > 0 [m/s]");
+  }
+  if (!(std::isfinite(c.background_weight) && c.background_weight >= 0.0)) {
+    throw Error("prior: conditional: background_weight must be finite and >= 0");
+  }
+  for (std::size_t i = 0; i < c.components.size(); ++i) {
+    const PriorComponent& component = c.components[i];
+    if (!component.features.allFinite() || !component.parameters.allFinite() ||
+        !(component.parameters[0] >= 0.0)) {
+      throw Error("prior: conditional: component " + std::to_string(i) +
+                  " must be finite with k >= 0");
+    }
   }
 }
 
@@ -75,16 +163,15 @@ WorldSpinPrior spin_prior_in_world(const FlightPrior& prior, const Eigen::Vector
 }
 
 FlightPrior fit_flight_prior(std::span<const PriorSample> samples, const std::string& model,
-                             double spin_sigma_drag) {
+                             const PriorOptions& options) {
   if (model != "drag" && model != "drag-magnus") {
     throw Error("prior: model must be \"drag\" or \"drag-magnus\", got \"" + model + "\"");
   }
   if (samples.size() < 2) {
     throw Error("prior: needs at least 2 fitted segments, got " + std::to_string(samples.size()));
   }
-  if (!(std::isfinite(spin_sigma_drag) && spin_sigma_drag > 0.0)) {
-    throw Error("prior: spin_sigma_drag must be finite and > 0");
-  }
+  options.validate();
+  const double spin_sigma_drag = options.spin_sigma_drag;
   Eigen::Vector4d mean = Eigen::Vector4d::Zero();
   for (const PriorSample& s : samples) mean += to_parameters(s);
   mean /= static_cast<double>(samples.size());
@@ -102,10 +189,7 @@ FlightPrior fit_flight_prior(std::span<const PriorSample> samples, const std::st
     covariance.rightCols<3>().setZero();
     covariance.bottomRightCorner<3, 3>().diagonal().setConstant(spin_sigma_drag * spin_sigma_drag);
   }
-  covariance(0, 0) = std::max(covariance(0, 0), kKFloorSigma * kKFloorSigma);
-  for (int i = 1; i < 4; ++i) {
-    covariance(i, i) = std::max(covariance(i, i), kSpinFloorSigma * kSpinFloorSigma);
-  }
+  add_floors(covariance);
   prior.mean = mean;
   prior.mean[0] = std::max(prior.mean[0], 0.0);
   prior.covariance = 0.5 * (covariance + covariance.transpose());
@@ -116,6 +200,25 @@ FlightPrior fit_flight_prior(std::span<const PriorSample> samples, const std::st
     prior.covariance.diagonal() *= 1.0 + 1e-6 * std::pow(10.0, attempt);
   }
   prior.segments = samples.size();
+  if (model == "drag-magnus" && options.conditional) {
+    ConditionalPrior conditional;
+    conditional.bandwidth = options.bandwidth;
+    conditional.background_weight = options.background_weight;
+    for (const PriorSample& s : samples) {
+      if (!(s.spin_side_sigma <= options.component_max_spin_sigma &&
+            s.spin_up_sigma <= options.component_max_spin_sigma)) {
+        continue;
+      }
+      PriorComponent component;
+      component.features = prior_features(s.v_world);
+      component.parameters = to_parameters(s);
+      component.parameters[0] = std::max(component.parameters[0], 0.0);
+      if (component.features.allFinite() && component.parameters.allFinite()) {
+        conditional.components.push_back(component);
+      }
+    }
+    if (!conditional.components.empty()) prior.conditional = std::move(conditional);
+  }
   prior.validate();
   return prior;
 }
@@ -135,6 +238,21 @@ std::string to_json(const FlightPrior& prior) {
   j["segments"] = prior.segments;
   j["files"] = prior.files;
   j["sources"] = prior.sources;
+  if (prior.conditional) {
+    const ConditionalPrior& c = *prior.conditional;
+    Json conditional;
+    conditional["features"] = {"speed_horizontal", "velocity_up"};
+    conditional["bandwidth"] = {c.bandwidth[0], c.bandwidth[1]};
+    conditional["background_weight"] = c.background_weight;
+    Json components = Json::array();
+    for (const PriorComponent& component : c.components) {
+      components.push_back({component.features[0], component.features[1], component.parameters[0],
+                            component.parameters[1], component.parameters[2],
+                            component.parameters[3]});
+    }
+    conditional["components"] = components;
+    j["conditional"] = conditional;
+  }
   return j.dump(2) + "\n";
 }
 
@@ -189,6 +307,40 @@ FlightPrior flight_prior_from_json(const std::string& text, const std::string& s
     for (const Json& s : *it) {
       if (s.is_string()) prior.sources.push_back(s.get<std::string>());
     }
+  }
+  if (const auto it = j.find("conditional"); it != j.end()) {
+    const Json& c = *it;
+    if (!c.is_object()) throw Error(where + "\"conditional\" must be an object");
+    const auto c_field = [&](const char* key) -> const Json& {
+      const auto f = c.find(key);
+      if (f == c.end()) throw Error(where + "\"conditional\" lacks \"" + key + "\"");
+      return *f;
+    };
+    if (c_field("features") != Json({"speed_horizontal", "velocity_up"})) {
+      throw Error(where +
+                  "\"conditional\".\"features\" must be [\"speed_horizontal\", \"velocity_up\"]");
+    }
+    ConditionalPrior conditional;
+    const Json& bandwidth = c_field("bandwidth");
+    if (!bandwidth.is_array() || bandwidth.size() != 2) {
+      throw Error(where + "\"conditional\".\"bandwidth\" must hold 2 numbers");
+    }
+    for (int i = 0; i < 2; ++i) conditional.bandwidth[i] = number(bandwidth[i], "bandwidth");
+    conditional.background_weight = number(c_field("background_weight"), "background_weight");
+    const Json& components = c_field("components");
+    if (!components.is_array()) {
+      throw Error(where + "\"conditional\".\"components\" must be an array");
+    }
+    for (const Json& row : components) {
+      if (!row.is_array() || row.size() != 6) {
+        throw Error(where + "\"conditional\".\"components\" must be rows of 6 numbers");
+      }
+      PriorComponent component;
+      for (int i = 0; i < 2; ++i) component.features[i] = number(row[i], "a component");
+      for (int i = 0; i < 4; ++i) component.parameters[i] = number(row[2 + i], "a component");
+      conditional.components.push_back(component);
+    }
+    prior.conditional = std::move(conditional);
   }
   try {
     prior.validate();

@@ -72,6 +72,10 @@
 
 namespace intercept::estimation::detail {
 
+/// The most samples the recovery keeps of a flight (its ring, its young
+/// flight, its replays): RecoveryOptions::young_samples' upper bound.
+inline constexpr std::size_t kRecoveryCapacity = 32;
+
 /// The arc test's whitening of a sample: omega = (sym(R) + model_sigma_m^2 I)^-1.
 bool whiten(const Measurement& m, double model_variance, Eigen::Matrix3d& omega);
 
@@ -108,7 +112,7 @@ bool is_one_free_flight(std::span<const Measurement> samples, const prediction::
 /// with prefix sums of their moments: rule 2 tests any run of them in O(1).
 class YoungFlight {
  public:
-  static constexpr std::size_t kCapacity = 32;
+  static constexpr std::size_t kCapacity = kRecoveryCapacity;
   /// unit_s: the frame's time unit (young_span_s), for conditioning.
   void clear(double unit_s);
   /// Appends a sample; past kCapacity samples the flight is not young and the
@@ -155,7 +159,7 @@ std::size_t samples_to_shed(const YoungFlight& flight, const prediction::FlightM
 
 class RecoveringEstimator final : public Estimator {
  public:
-  static constexpr std::size_t kCapacity = 32;
+  static constexpr std::size_t kCapacity = kRecoveryCapacity;
 
   RecoveringEstimator(std::unique_ptr<Estimator> inner, const EstimatorConfig& config);
 
@@ -167,6 +171,7 @@ class RecoveringEstimator final : public Estimator {
   }
   std::string name() const override { return inner_->name(); }
   bool is_filter() const override { return inner_->is_filter(); }
+  bool uses_flight_prior() const override { return inner_->uses_flight_prior(); }
 
  private:
   // Fixed-capacity ring, oldest first; push over a full ring drops the oldest.

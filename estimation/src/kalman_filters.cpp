@@ -30,8 +30,11 @@
 // variance k_sigma^2, w at zero with variance spin_sigma^2 per axis. No gate
 // on the second point (nothing to gate against).
 // Learned prior (EstimatorConfig::prior, flight_prior.hpp), read only at that
-// start: ekf-drag-k takes its k marginal, k ~ N(mean_k, Sigma_kk), in place of
-// k_initial / k_sigma. ekf-drag-magnus takes the same k marginal and, from a
+// start, first conditioned on the two-point velocity v when it has a
+// conditional part (condition_on_velocity, background N(k_initial, k_sigma^2),
+// spin N(0, spin_sigma^2 I)); then ekf-drag-k takes its k marginal, k ~
+// N(mean_k, Sigma_kk), in place of k_initial / k_sigma. ekf-drag-magnus takes
+// the same k marginal and, from a
 // "drag-magnus" prior, the spin converted to the world frame at the two-point
 // start's velocity v: spin_prior_in_world(prior, v) gives w's mean V m_s and
 // covariance V S_ss V^T and the k-w cross-covariance S_ks V^T, which fill the
@@ -57,6 +60,7 @@
 #include <optional>
 
 #include "estimator_factories.hpp"
+#include "gated_estimator.hpp"
 #include "intercept/estimation/flight_prior.hpp"
 #include "recursive_estimator_support.hpp"
 
@@ -74,6 +78,7 @@ using Vector3 = Eigen::Matrix<T, 3, 1>;
 struct BallisticProcess {
   static constexpr int kDim = 6;
   static constexpr const char* kName = "ekf-ballistic";
+  static constexpr bool kUsesPrior = false;
   using State = Eigen::Matrix<double, kDim, 1>;
   using Jacobian = Eigen::Matrix<double, kDim, kDim>;
 
@@ -105,6 +110,7 @@ struct BallisticProcess {
 struct DragProcess {
   static constexpr int kDim = 6;
   static constexpr const char* kName = "ekf-drag";
+  static constexpr bool kUsesPrior = false;
   using State = Eigen::Matrix<double, kDim, 1>;
   using Jacobian = Eigen::Matrix<double, kDim, kDim>;
   // Seeded on v (p does not enter the dynamics); the unused 4th slot makes the
@@ -156,6 +162,7 @@ template <bool WithSpin>
 struct DragKProcess {
   static constexpr int kDim = WithSpin ? 10 : 7;
   static constexpr const char* kName = WithSpin ? "ekf-drag-magnus" : "ekf-drag-k";
+  static constexpr bool kUsesPrior = true;
   using State = Eigen::Matrix<double, kDim, 1>;
   using Jacobian = Eigen::Matrix<double, kDim, kDim>;
   // Seeded on v (0..2), k (3) and, with spin, w (4..6); padded to SIMD packets.
@@ -171,11 +178,7 @@ struct DragKProcess {
         spin_variance_(config.kalman.spin_sigma * config.kalman.spin_sigma),
         spin_noise_psd_(config.kalman.spin_noise_psd),
         q_(WithSpin ? config.kalman.spin_accel_noise_psd : config.kalman.accel_noise_psd) {
-    if (config.prior) {
-      k_initial_ = config.prior->k_mean();
-      k_variance_ = config.prior->covariance(0, 0);
-      if (WithSpin && config.prior->has_spin()) spin_prior_ = config.prior;
-    }
+    if (config.prior) prior_ = config.prior;
   }
 
   static Eigen::Vector3d spin_of(const State& x) {
@@ -222,14 +225,21 @@ struct DragKProcess {
     }
   }
   // k and w at the start of a track; x's velocity (set before) fixes the
-  // learned spin prior's frame.
+  // learned prior's frame and its conditional part's features.
   void start_extra(State& x, Jacobian& P) const {
     x(6) = k_initial_;
     P(6, 6) = k_variance_;
+    std::optional<FlightPrior> learned;
+    const Eigen::Vector3d v_world = x.template segment<3>(3);
+    if (prior_) {
+      learned = condition_on_velocity(*prior_, v_world, k_initial_, std::sqrt(k_variance_),
+                                      std::sqrt(spin_variance_));
+      x(6) = learned->k_mean();
+      P(6, 6) = learned->covariance(0, 0);
+    }
     if constexpr (WithSpin) {
-      if (spin_prior_) {
-        const WorldSpinPrior world =
-            spin_prior_in_world(*spin_prior_, Eigen::Vector3d(x.template segment<3>(3)));
+      if (learned && learned->has_spin()) {
+        const WorldSpinPrior world = spin_prior_in_world(*learned, v_world);
         x.template tail<3>() = world.mean;
         P.template bottomRightCorner<3, 3>() = world.covariance;
         P.template block<1, 3>(6, 7) = world.k_cross;
@@ -256,12 +266,12 @@ struct DragKProcess {
   double spin_variance_;
   double spin_noise_psd_;
   double q_;
-  std::optional<FlightPrior> spin_prior_;  // ekf-drag-magnus with a "drag-magnus" prior
+  std::optional<FlightPrior> prior_;  // EstimatorConfig::prior
 };
 
 // ---------------------------------------------------------------------------
 template <typename Process>
-class KalmanFilterEstimator final : public Estimator {
+class KalmanFilterEstimator final : public detail::GatedEstimator {
  public:
   static constexpr int kDim = Process::kDim;
   using State = typename Process::State;
@@ -274,13 +284,6 @@ class KalmanFilterEstimator final : public Estimator {
         gate_chi2_(config.common.gate_chi2),
         accel_noise_psd_(process_.q_),
         initial_velocity_sigma_(config.kalman.initial_velocity_sigma) {}
-
-  UpdateResult update_without_gate(const Measurement& measurement) override {
-    gate_open_ = true;
-    const UpdateResult result = update(measurement);
-    gate_open_ = false;
-    return result;
-  }
 
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
@@ -318,6 +321,7 @@ class KalmanFilterEstimator final : public Estimator {
 
   std::string name() const override { return Process::kName; }
   bool is_filter() const override { return true; }
+  bool uses_flight_prior() const override { return Process::kUsesPrior; }
 
  private:
   void start_track(const Measurement& measurement) {
@@ -381,7 +385,7 @@ class KalmanFilterEstimator final : public Estimator {
       result.status = UpdateStatus::kNumericalFailure;
       return;
     }
-    if (result.innovation_nis > gate_chi2_ && !gate_open_) {
+    if (result.innovation_nis > gate_chi2_ && !gate_open()) {
       result.status = UpdateStatus::kOutlier;
       return;
     }
@@ -416,7 +420,6 @@ class KalmanFilterEstimator final : public Estimator {
   double initial_velocity_sigma_;
 
   detail::MeasurementClock clock_;
-  bool gate_open_ = false;  // update_without_gate() in progress
   bool initialised_ = false;
   Measurement first_;
   State x_ = State::Zero();

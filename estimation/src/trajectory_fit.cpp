@@ -520,9 +520,12 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
   const FlightPrior* prior = settings.prior;
   const bool prior_spin = prior != nullptr && m.fit_spin && prior->has_spin();
   if (prior != nullptr) {
-    // V from the initial velocity, fixed for this solve (the residual stays linear).
+    // V (and the conditional part's features) from the initial velocity, fixed
+    // for this solve (the residual stays linear).
     LearnedPrior& learned = prior_spin ? m.learned_k_spin : m.learned_k;
-    learned.set(*prior, velocity_frame(initial.v_world), spin_scale);
+    learned.set(condition_on_velocity(*prior, initial.v_world, settings.k_prior_mean,
+                                      settings.k_prior_sigma, settings.spin_prior_sigma),
+                velocity_frame(initial.v_world), spin_scale);
   }
   ceres::ResidualBlockId measurement_block = nullptr;
   if (m.fit_spin) {
@@ -676,6 +679,21 @@ Estimate TrajectoryFitResult::to_estimate() const {
   estimate.drag_k = drag_k;
   if (spin_fitted) estimate.spin_world = spin_world;
   return estimate;
+}
+
+PriorSample TrajectoryFitResult::to_prior_sample() const {
+  PriorSample sample;
+  sample.k = drag_k;
+  sample.spin_world = spin_fitted ? spin_world : Eigen::Vector3d::Zero();
+  sample.v_world = v_world;
+  if (spin_fitted && covariance.rows() == 10) {
+    const Eigen::Matrix3d V = velocity_frame(v_world);
+    const Eigen::Matrix3d spin_covariance =
+        V.transpose() * covariance.bottomRightCorner<3, 3>() * V;
+    sample.spin_side_sigma = std::sqrt(std::max(spin_covariance(1, 1), 0.0));
+    sample.spin_up_sigma = std::sqrt(std::max(spin_covariance(2, 2), 0.0));
+  }
+  return sample;
 }
 
 TrajectoryFitResult fit_trajectory(std::span<const Measurement> measurements, double t_ref_s,

@@ -35,6 +35,7 @@
 #include <memory>
 
 #include "estimator_factories.hpp"
+#include "gated_estimator.hpp"
 #include "recursive_estimator_support.hpp"
 
 namespace intercept::estimation {
@@ -81,7 +82,7 @@ bool lower_factor_of(const Eigen::Matrix<double, N, Columns>& A, Eigen::Matrix<d
   return true;
 }
 
-class UkfDragEstimator final : public Estimator {
+class UkfDragEstimator final : public detail::GatedEstimator {
  public:
   explicit UkfDragEstimator(const EstimatorConfig& config)
       : model_(config.common.model),
@@ -97,13 +98,6 @@ class UkfDragEstimator final : public Estimator {
     const double w_mean0 = lambda / spread;  // enters only through sigma_mean's form
     w_cov0_ = w_mean0 + 1.0 - alpha * alpha + config.kalman.ukf_beta;
     w_i_ = 1.0 / (2.0 * spread);
-  }
-
-  UpdateResult update_without_gate(const Measurement& measurement) override {
-    gate_open_ = true;
-    const UpdateResult result = update(measurement);
-    gate_open_ = false;
-    return result;
   }
 
   UpdateResult update(const Measurement& measurement) override {
@@ -253,7 +247,7 @@ class UkfDragEstimator final : public Estimator {
       result.status = UpdateStatus::kNumericalFailure;
       return;
     }
-    if (result.innovation_nis > gate_chi2_ && !gate_open_) {
+    if (result.innovation_nis > gate_chi2_ && !gate_open()) {
       result.status = UpdateStatus::kOutlier;
       return;
     }
@@ -301,7 +295,6 @@ class UkfDragEstimator final : public Estimator {
 
   detail::MeasurementClock clock_;
   bool initialised_ = false;
-  bool gate_open_ = false;  // update_without_gate() in progress
   Measurement first_;
   State x_ = State::Zero();
   Factor S_ = Factor::Zero();

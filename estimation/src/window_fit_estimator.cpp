@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "estimator_factories.hpp"
+#include "gated_estimator.hpp"
 #include "trajectory_fitter.hpp"
 
 namespace intercept::estimation {
@@ -43,7 +44,7 @@ namespace {
 
 constexpr std::size_t kBufferReserve = 1024;
 
-class WindowFitEstimator final : public Estimator {
+class WindowFitEstimator final : public detail::GatedEstimator {
  public:
   WindowFitEstimator(const EstimatorConfig& config, bool fit_spin)
       : common_(config.common),
@@ -66,13 +67,6 @@ class WindowFitEstimator final : public Estimator {
 
   WindowFitEstimator(const WindowFitEstimator&) = delete;  // settings_.prior points into it
   WindowFitEstimator& operator=(const WindowFitEstimator&) = delete;
-
-  UpdateResult update_without_gate(const Measurement& measurement) override {
-    gate_open_ = true;
-    const UpdateResult result = update(measurement);
-    gate_open_ = false;
-    return result;
-  }
 
   UpdateResult update(const Measurement& measurement) override {
     UpdateResult result;
@@ -106,7 +100,7 @@ class WindowFitEstimator final : public Estimator {
         if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
           result.innovation_nis = innovation.dot(ldlt.solve(innovation));
         }
-        if (!(result.innovation_nis <= common_.gate_chi2) && !gate_open_) {
+        if (!(result.innovation_nis <= common_.gate_chi2) && !gate_open()) {
           result.status = UpdateStatus::kOutlier;
           return result;
         }
@@ -171,6 +165,7 @@ class WindowFitEstimator final : public Estimator {
   }
 
   std::string name() const override { return fit_spin_ ? "ceres-drag-magnus" : "ceres-drag"; }
+  bool uses_flight_prior() const override { return true; }
 
  private:
   void accept(double t) {
@@ -235,9 +230,7 @@ class WindowFitEstimator final : public Estimator {
   detail::FitSolution candidate_;
   bool has_last_ = false;
   double last_t_ = 0.0;
-  double solution_start_s_ = 0.0;
-  bool gate_open_ = false;  // update_without_gate() in progress  // the first measurement of the
-                            // solution's window
+  double solution_start_s_ = 0.0;  // the first measurement of the solution's window
 };
 
 }  // namespace

@@ -35,12 +35,7 @@ class CliFit : public ::testing::Test {
   std::string write_measurements(const std::string& name,
                                  const std::vector<estimation::Measurement>& ms) const {
     const std::string file = (fs::path(dir_) / name).string();
-    std::ofstream out(file);
-    out.precision(17);
-    out << "t,x,y,z\n";
-    for (const estimation::Measurement& m : ms) {
-      out << m.t_s << "," << m.p_world.x() << "," << m.p_world.y() << "," << m.p_world.z() << "\n";
-    }
+    testing::write_measurements(file, ms);
     return file;
   }
   // A synthetic flight (2 mm noise, 200 Hz, 0.6 s) with drag k and spin.
@@ -165,12 +160,24 @@ TEST_F(CliFit, PriorOutPoolsTheFilesAndRoundTrips) {
     mean += estimation::velocity_frame(v).transpose() * w / 2.0;
   }
   EXPECT_LT((prior.mean.tail<3>() - mean).norm(), 1e-6);
+  // AND its conditional part keeps both (well-determined) segments as components,
+  // at the features of their fitted start velocities
+  ASSERT_TRUE(prior.conditional.has_value());
+  ASSERT_EQ(prior.conditional->components.size(), 2u);
+  for (int f = 0; f < 2; ++f) {
+    const nlohmann::json& s = doc["files"][f]["segments"][0];
+    const Eigen::Vector3d v(s["v0"][0], s["v0"][1], s["v0"][2]);
+    EXPECT_LT((prior.conditional->components[f].features - estimation::prior_features(v)).norm(),
+              1e-9);
+  }
   // AND it round-trips through read_flight_prior's JSON
   const estimation::FlightPrior again =
       estimation::flight_prior_from_json(estimation::to_json(prior), "again");
   EXPECT_LT((again.mean - prior.mean).norm(), 1e-12);
   EXPECT_LT((again.covariance - prior.covariance).norm(), 1e-12);
   EXPECT_EQ(again.segments, prior.segments);
+  ASSERT_TRUE(again.conditional.has_value());
+  EXPECT_EQ(again.conditional->components.size(), 2u);
 
   // With --model drag (on spinless flights: the drag model does not explain 60 rad/s at
   // the noise level, so those are not ballistic under it) the spin part is the default
@@ -185,6 +192,7 @@ TEST_F(CliFit, PriorOutPoolsTheFilesAndRoundTrips) {
   EXPECT_NEAR(drag.k_mean(), 0.15, 0.03);
   EXPECT_NEAR(std::sqrt(drag.covariance(1, 1)), 300.0, 1e-9);
   EXPECT_EQ(drag.mean.tail<3>().norm(), 0.0);
+  EXPECT_FALSE(drag.conditional.has_value());
 }
 
 TEST_F(CliFit, PriorOutNeedsTwoBallisticSegments) {

@@ -59,12 +59,7 @@ class CliPrior : public ::testing::Test {
     options.duration_s = 0.6;
     options.seed = seed;
     const std::string file = path(name);
-    std::ofstream out(file);
-    out.precision(17);
-    out << "t,x,y,z\n";
-    for (const auto& m : testing::make_synthetic_track(options).measurements) {
-      out << m.t_s << "," << m.p_world.x() << "," << m.p_world.y() << "," << m.p_world.z() << "\n";
-    }
+    testing::write_measurements(file, testing::make_synthetic_track(options).measurements);
     return file;
   }
   std::string write(const std::string& name, const std::string& text) const {

@@ -15,4 +15,5 @@ intercept_add_test_suite(intercept_estimation_tests SOURCES
   test_filter_robustness.cpp
   test_flight_recovery.cpp
   test_flight_plausibility.cpp
+  test_flight_prior.cpp
   LIBS intercept_test_tracks)

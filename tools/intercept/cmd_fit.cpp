@@ -107,7 +107,7 @@ void fit_file(const FitArgs& args, const std::string& path, const estimation::Re
                   << segment.t_end_s
                   << " s) is not a free flight (ballistic false): " << plausible.reason << "\n";
       } else if (fit.converged) {
-        prior_samples.push_back({fit.drag_k, fit.spin_world, fit.v_world});
+        prior_samples.push_back(fit.to_prior_sample());
       }
       if (segment.end_reason == estimation::SegmentEnd::kSampleCap) {
         std::cerr << "note: " << path << ": segment " << s << " (t " << segment.t_start_s << " to "

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <random>
 
+#include "intercept/estimation/track.hpp"
+#include "intercept/estimation/track_io.hpp"
 #include "intercept/prediction/integrator.hpp"
 
 namespace intercept::testing {
@@ -93,6 +95,15 @@ SyntheticTrack make_synthetic_track(const SyntheticTrackOptions& options) {
     track.measurements.push_back(measurement);
   }
   return track;
+}
+
+void write_measurements(const std::string& path,
+                        std::span<const estimation::Measurement> measurements) {
+  estimation::Track track;
+  track.source = path;
+  for (const estimation::Measurement& m : measurements)
+    track.samples.push_back({m.t_s, m.p_world, {}});
+  estimation::write_track(path, track);
 }
 
 }  // namespace intercept::testing

@@ -38,6 +38,9 @@ class Estimator {
   /// update, a state and covariance predicted and corrected every frame. Tests
   /// select by it (the filters' long-run covariance checks).
   virtual bool is_filter() const { return false; }
+  /// True when the estimator reads EstimatorConfig::prior (it estimates k, and
+  /// spin where its model has it); estimators without such parameters ignore it.
+  virtual bool uses_flight_prior() const { return false; }
 };
 
 }  // namespace intercept::estimation

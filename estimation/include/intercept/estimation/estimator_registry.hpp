@@ -19,9 +19,9 @@ std::unique_ptr<Estimator> make_estimator(const std::string& name,
 /// The names make_estimator() accepts, in the order comparisons show them.
 std::vector<std::string> estimator_names();
 
-/// True for the estimators that read EstimatorConfig::prior (they estimate k,
-/// and spin where their model has it); false for paper-queue, ekf-ballistic,
-/// ekf-drag and ukf-drag, which ignore it. Throws intercept::Error for an unknown name.
+/// Estimator::uses_flight_prior() of the named estimator: false for paper-queue,
+/// ekf-ballistic, ekf-drag and ukf-drag, which ignore the prior. Throws
+/// intercept::Error for an unknown name.
 bool uses_flight_prior(const std::string& name);
 
 }  // namespace intercept::estimation

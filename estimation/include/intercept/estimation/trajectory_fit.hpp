@@ -104,6 +104,9 @@ struct TrajectoryFitResult {
 
   /// The fitted state at t_ref as an Estimate (drag_k and, with spin, spin_world set).
   Estimate to_estimate() const;
+  /// k, spin and v as a prior's sample, with the spin_side / spin_up sigmas of
+  /// the covariance's spin block in the velocity frame (infinite without one).
+  PriorSample to_prior_sample() const;
 };
 
 /// Fits `measurements` (strictly increasing times, at least 3). `warm_start`

@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <span>
+#include <string>
 #include <vector>
 
 #include "intercept/estimation/measurement.hpp"
@@ -46,5 +48,10 @@ struct SyntheticTrack {
 };
 
 SyntheticTrack make_synthetic_track(const SyntheticTrackOptions& options);
+
+/// Writes measurements as a `t,x,y,z` track file (estimation::write_track: no
+/// sigma columns, round-trip number formatting). Throws what write_track throws.
+void write_measurements(const std::string& path,
+                        std::span<const estimation::Measurement> measurements);
 
 }  // namespace intercept::testing
