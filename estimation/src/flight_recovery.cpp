@@ -145,6 +145,7 @@ bool is_one_free_flight(std::span<const Measurement> samples, const prediction::
 void YoungFlight::clear(double unit_s) {
   size_ = 0;
   valid_ = true;
+  start_passed_ = false;
   frame_.unit_s = unit_s;
 }
 
@@ -164,6 +165,12 @@ void YoungFlight::push(const Measurement& m, double model_variance) {
   t_s_[size_] = m.t_s;
   p_world_[size_] = m.p_world;
   ++size_;
+}
+
+bool YoungFlight::passes_start(std::size_t window, const prediction::FlightModel& model,
+                               const RecoveryOptions& options) {
+  if (!start_passed_ && size_ >= window) start_passed_ = passes(0, window, model, options);
+  return start_passed_;
 }
 
 bool YoungFlight::passes(std::size_t first, std::size_t end, const prediction::FlightModel& model,
@@ -428,7 +435,8 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
     // free flight by themselves (the offline segmentation's start rule).
     const auto window = static_cast<std::size_t>(options_.start_window);
     while (flight_count_ - shed >= window &&
-           !young_.passes(shed, shed + window, model_, options_)) {
+           !(shed == 0 ? young_.passes_start(window, model_, options_)
+                       : young_.passes(shed, shed + window, model_, options_))) {
       ++shed;
     }
     if (shed > 0) {

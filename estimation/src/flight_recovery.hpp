@@ -131,6 +131,10 @@ class YoungFlight {
   /// The arc test on samples [first, end), the model at their mean velocity.
   bool passes(std::size_t first, std::size_t end, const prediction::FlightModel& model,
               const RecoveryOptions& options) const;
+  /// passes(0, window), remembered once true: the first `window` samples do not
+  /// change until clear() (`window` must be the same on every call).
+  bool passes_start(std::size_t window, const prediction::FlightModel& model,
+                    const RecoveryOptions& options);
 
  private:
   ArcFrame frame_;
@@ -139,6 +143,7 @@ class YoungFlight {
   std::array<Eigen::Vector3d, kCapacity> p_world_;
   std::size_t size_ = 0;
   bool valid_ = true;
+  bool start_passed_ = false;
 };
 
 /// Rule 2's change-point test runs at every sample of a flight's first
