@@ -48,8 +48,14 @@ Eigen::Vector2d prior_features(const Eigen::Vector3d& v_world) {
 FlightPrior condition_on_velocity(const FlightPrior& prior, const Eigen::Vector3d& v_world,
                                   const Eigen::Vector4d& background_mean,
                                   const Eigen::Matrix4d& background_covariance) {
-  FlightPrior out = prior;
-  out.conditional.reset();
+  // The Gaussian part only: no sources, no components to copy (this runs at
+  // every flight start, and at every solve of a window fit).
+  FlightPrior out;
+  out.model = prior.model;
+  out.mean = prior.mean;
+  out.covariance = prior.covariance;
+  out.segments = prior.segments;
+  out.files = prior.files;
   if (!prior.conditional || !v_world.allFinite()) return out;
   const ConditionalPrior& c = *prior.conditional;
   const Eigen::Vector2d x = prior_features(v_world);
@@ -66,11 +72,17 @@ FlightPrior condition_on_velocity(const FlightPrior& prior, const Eigen::Vector3
     first += w * d;
     second += w * d * d.transpose();
   }
-  if (!(total > 0.0)) return out;  // no background and every component out of reach
   const Eigen::Vector4d offset = first / total;
   Eigen::Matrix4d covariance = second / total - offset * offset.transpose();
   covariance = 0.5 * (covariance + covariance.transpose()).eval();
   add_floors(covariance);
+  // With a background of weight > 0 the mixture's covariance is positive
+  // definite; rounding (a background weight that is tiny against the
+  // components') must not make it otherwise.
+  if (!offset.allFinite() || !covariance.allFinite() ||
+      Eigen::LLT<Eigen::Matrix4d>(covariance).info() != Eigen::Success) {
+    return out;
+  }
   out.mean = background_mean + offset;
   out.mean[0] = std::max(out.mean[0], 0.0);
   out.covariance = covariance;
@@ -95,8 +107,8 @@ void PriorOptions::validate() const {
   if (!positive_finite(bandwidth[0]) || !positive_finite(bandwidth[1])) {
     throw Error("prior: bandwidth must be finite and > 0 [m/s]");
   }
-  if (!(std::isfinite(background_weight) && background_weight >= 0.0)) {
-    throw Error("prior: background_weight must be finite and >= 0");
+  if (!positive_finite(background_weight)) {
+    throw Error("prior: background_weight must be finite and > 0");
   }
 }
 
@@ -124,8 +136,8 @@ void FlightPrior::validate() const {
   if (!positive_finite(c.bandwidth[0]) || !positive_finite(c.bandwidth[1])) {
     throw Error("prior: conditional: bandwidth must be finite and > 0 [m/s]");
   }
-  if (!(std::isfinite(c.background_weight) && c.background_weight >= 0.0)) {
-    throw Error("prior: conditional: background_weight must be finite and >= 0");
+  if (!positive_finite(c.background_weight)) {
+    throw Error("prior: conditional: background_weight must be finite and > 0");
   }
   for (std::size_t i = 0; i < c.components.size(); ++i) {
     const PriorComponent& component = c.components[i];

@@ -520,12 +520,25 @@ void TrajectoryFitter::solve(std::span<const WhitenedMeasurement> measurements,
   const FlightPrior* prior = settings.prior;
   const bool prior_spin = prior != nullptr && m.fit_spin && prior->has_spin();
   if (prior != nullptr) {
-    // V (and the conditional part's features) from the initial velocity, fixed
-    // for this solve (the residual stays linear).
+    // V and the conditional part's features from the flight's first velocity
+    // (FitSettings::prior_velocity_t_s), fixed for this solve (the residual
+    // stays linear).
+    Eigen::Vector3d v_prior = initial.v_world;
+    if (std::isfinite(settings.prior_velocity_t_s)) {
+      // RK4 back to the first sample; 20 ms steps are ample for a velocity
+      // that only selects kernel weights and a frame.
+      constexpr double kBackStepS = 0.02;
+      Eigen::Vector3d p = initial.p_world;
+      Eigen::Vector3d v = initial.v_world;
+      const Eigen::Vector3d spin = m.fit_spin ? initial.spin_world : Eigen::Vector3d::Zero();
+      propagate(m.model, p, v, initial.k, spin, settings.prior_velocity_t_s - initial.t_s,
+                kBackStepS);
+      if (v.allFinite()) v_prior = v;
+    }
     LearnedPrior& learned = prior_spin ? m.learned_k_spin : m.learned_k;
-    learned.set(condition_on_velocity(*prior, initial.v_world, settings.k_prior_mean,
+    learned.set(condition_on_velocity(*prior, v_prior, settings.k_prior_mean,
                                       settings.k_prior_sigma, settings.spin_prior_sigma),
-                velocity_frame(initial.v_world), spin_scale);
+                velocity_frame(v_prior), spin_scale);
   }
   ceres::ResidualBlockId measurement_block = nullptr;
   if (m.fit_spin) {

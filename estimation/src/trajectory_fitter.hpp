@@ -30,6 +30,7 @@
 #include <Eigen/Core>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -116,6 +117,11 @@ struct FitSettings {
   /// Replaces the k prior (and, with spin and a prior that has spin, the spin
   /// prior) when set; not owned, must outlive the solve. Validated by the caller.
   const FlightPrior* prior = nullptr;
+  /// The time of the flight's first sample [s]: the prior's velocity frame and
+  /// its conditional part's features are those of the velocity there (the
+  /// initial state propagated back with the fit's model); NaN, or a failed
+  /// propagation: the initial state's own velocity.
+  double prior_velocity_t_s = std::numeric_limits<double>::quiet_NaN();
   /// Multiply the covariance by max(1, chi2_red) (the header's rule).
   bool scale_covariance_by_residual = true;
 };

@@ -25,7 +25,9 @@
 //   P_pp += s^2 T^4/144 I,  P_pv += s^2 T^3/24 I,  P_vv += s^2 T^2/4 I.
 // Prior: EstimatorConfig::prior, when set, replaces the k prior (and for
 // ceres-drag-magnus the spin prior) inside the fit, in the velocity frame of the
-// solve's initial velocity (trajectory_fitter.hpp); the first guess takes its k mean.
+// flight's first velocity, and conditioned on it (FitSettings::prior_velocity_t_s:
+// the first sample since the last reset; trajectory_fitter.hpp); the first guess
+// takes its k mean.
 
 #include <Eigen/Cholesky>
 
@@ -108,6 +110,7 @@ class WindowFitEstimator final : public detail::GatedEstimator {
     }
 
     const std::size_t begin_before = begin_;
+    if (buffer_.empty()) settings_.prior_velocity_t_s = m.t_s;  // the flight's first sample
     buffer_.push_back(m);
     const std::span<const detail::WhitenedMeasurement> window = current_window();
     if (static_cast<int>(window.size()) < options_.min_measurements) {

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -26,6 +27,7 @@
 #include "intercept/estimation/track_io.hpp"
 #include "intercept/estimation/trajectory_fit.hpp"
 #include "intercept/prediction/error.hpp"
+#include "intercept/testing/synthetic_track.hpp"
 
 namespace intercept::estimation {
 namespace {
@@ -207,6 +209,9 @@ TEST(FlightPriorConditional, BadConditionalPartsAreRefusedNamingTheField) {
   p.conditional->background_weight = -1.0;
   refuses(p, "background_weight");
   p = good;
+  p.conditional->background_weight = 0.0;  // the mixture could lose rank
+  refuses(p, "background_weight");
+  p = good;
   p.conditional->components[3].parameters[0] = -0.1;
   refuses(p, "component 3");
   p = good;
@@ -228,6 +233,55 @@ TEST(FlightPriorConditional, BadConditionalPartsAreRefusedNamingTheField) {
     ADD_FAILURE() << "a 3-number component row was accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("rows of 6 numbers"), std::string::npos) << e.what();
+  }
+}
+
+TEST(FlightPriorConditional, EveryEstimatorConditionsOnTheFlightsFirstVelocity) {
+  // GIVEN a flight launched at v0 = (4, 1, 3) m/s with 60 rad/s of side spin
+  // (about z), observed for 0.15 s, and a prior with two kinds of shot: kind A
+  // at the launch's features with that spin, kind B with the opposite spin at
+  // the features the flight has when the observation ends (v_up 1.5 m/s lower:
+  // 3 bandwidths away)
+  testing::SyntheticTrackOptions options;
+  options.v0_world = Eigen::Vector3d(4.0, 1.0, 3.0);
+  options.spin_world = Eigen::Vector3d(0.0, 0.0, 60.0);
+  options.duration_s = 0.15;
+  options.seed = 21;
+  const testing::SyntheticTrack track = testing::make_synthetic_track(options);
+  const Eigen::Vector3d v_late = track.truth.back().v_world;
+  ASSERT_GT(options.v0_world.z() - v_late.z(), 1.2);
+  const auto kind = [](const Eigen::Vector3d& v, const Eigen::Vector3d& spin) {
+    PriorComponent c;
+    c.features = prior_features(v);
+    c.parameters << 0.15, velocity_frame(v).transpose() * spin;
+    return c;
+  };
+  FlightPrior prior;
+  prior.mean = Eigen::Vector4d(0.15, 0.0, 0.0, 0.0);
+  prior.covariance = Eigen::Vector4d(1e-4, 3600.0, 3600.0, 3600.0).asDiagonal();
+  ConditionalPrior conditional;
+  for (int i = 0; i < 20; ++i) {
+    conditional.components.push_back(kind(options.v0_world, options.spin_world));
+    conditional.components.push_back(kind(v_late, -options.spin_world));
+  }
+  prior.conditional = conditional;
+  prior.validate();
+  EstimatorConfig config;
+  config.prior = prior;
+  // WHEN each spin estimator runs the flight
+  for (const std::string name : {"ekf-drag-magnus", "ceres-drag-magnus", "smoother-magnus"}) {
+    const auto estimator = make_estimator(name, config);
+    for (const Measurement& m : track.measurements) estimator->update(m);
+    const std::optional<Estimate> estimate = estimator->estimate();
+    ASSERT_TRUE(estimate.has_value() && estimate->spin_world.has_value()) << name;
+    // THEN its spin is kind A's (the launch's), not kind B's: the component
+    // along v is unobservable, so compare the parts perpendicular to v0
+    const Eigen::Vector3d u = options.v0_world.normalized();
+    const auto perpendicular = [&](const Eigen::Vector3d& w) { return w - w.dot(u) * u; };
+    const Eigen::Vector3d w = perpendicular(*estimate->spin_world);
+    EXPECT_LT((w - perpendicular(options.spin_world)).norm(), 20.0)
+        << name << " spin " << estimate->spin_world->transpose();
+    EXPECT_GT((w - perpendicular(-options.spin_world)).norm(), 80.0) << name;
   }
 }
 

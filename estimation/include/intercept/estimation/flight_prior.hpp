@@ -45,7 +45,7 @@
 //    "conditional": {                           optional (see above)
 //      "features": ["speed_horizontal", "velocity_up"],
 //      "bandwidth": [h_1, h_2],                 [m/s], > 0
-//      "background_weight": w_0,                >= 0
+//      "background_weight": w_0,                > 0
 //      "components": [[x_1, x_2, k, spin_v, spin_side, spin_up], ...]}}
 // A "drag" prior carries spin mean 0 and the covariance its writer chose for
 // spin (the drag model fits none); estimators with spin then use only k. It
@@ -102,12 +102,14 @@ struct FlightPrior {
 /// Features [|v_h|, v_up] [m/s] of a velocity (world frame, z up).
 Eigen::Vector2d prior_features(const Eigen::Vector3d& v_world);
 
-/// The Gaussian prior for a flight whose velocity is v_world: `prior` itself
-/// (without its conditional part) when it has none, else the moment-matched
+/// The Gaussian prior for a flight whose velocity is v_world: `prior`'s own
+/// Gaussian when it has no conditional part (or v_world is not finite, or the
+/// mixture's moments are not finite and positive definite), else the moment-matched
 /// kernel mixture of the header with the background N(background_mean,
 /// background_covariance) (velocity-frame layout [k, spin_v, spin_side, spin_up]:
-/// the estimator's own prior). The result has no conditional part and passes
-/// validate(). Precondition: prior validated, background covariance SPD.
+/// the estimator's own prior). The result carries model, mean, covariance,
+/// segments and files (no sources, no conditional part) and passes validate().
+/// Precondition: prior validated, background covariance SPD.
 FlightPrior condition_on_velocity(const FlightPrior& prior, const Eigen::Vector3d& v_world,
                                   const Eigen::Vector4d& background_mean,
                                   const Eigen::Matrix4d& background_covariance);
@@ -153,12 +155,12 @@ struct PriorOptions {
   double component_max_spin_sigma = 30.0;
   /// h [m/s]: 0.25 / 0.5 / 1.0 gave 7.7 / 7.5 / 8.4 mm (at background weight 1).
   Eigen::Vector2d bandwidth = ConditionalPrior{}.bandwidth;
-  /// w_0, in units of one component's weight at zero distance: 0 / 0.1 / 0.3 / 1
-  /// gave 7.4 / 7.4 / 7.3 / 7.5 mm for ekf-drag-magnus and 10.3 / 10.8 / 11.6 /
-  /// 13.1 mm for ceres-drag-magnus (whose own spin prior, 300 rad/s, is the
-  /// background). Not 0: a flight far from every recorded one (further than
-  /// about 2 bandwidths from the nearest component at 0.1) falls back to the
-  /// estimator's own prior instead of taking its nearest components' spin.
+  /// w_0 (> 0), in units of one component's weight at zero distance: 0 / 0.1 /
+  /// 0.3 / 1 gave 7.4 / 7.4 / 7.3 / 7.5 mm for ekf-drag-magnus (0 by editing a
+  /// PRIOR.json before it was refused). Not 0: a flight far from every recorded
+  /// one (further than about 2 bandwidths from the nearest component at 0.1)
+  /// falls back to the estimator's own prior instead of taking its nearest
+  /// components' spin, and the mixture's covariance stays positive definite.
   double background_weight = ConditionalPrior{}.background_weight;
   /// Throws intercept::Error naming the first invalid field.
   void validate() const;
