@@ -27,7 +27,7 @@ Eigen::Vector4d to_parameters(const PriorSample& sample) {
   return y;
 }
 
-// The floors F of the header's mixture (and of fit_flight_prior's diagonal).
+// The diagonal floors of fit_flight_prior and of the header's mixture.
 void add_floors(Eigen::Matrix4d& covariance) {
   covariance(0, 0) = std::max(covariance(0, 0), kKFloorSigma * kKFloorSigma);
   for (int i = 1; i < 4; ++i) {

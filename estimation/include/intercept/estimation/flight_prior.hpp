@@ -27,15 +27,18 @@
 // about z) and parameters y_i. A flight whose velocity is v (features x) gets
 // the Gaussian of the kernel mixture (Nadaraya-Watson with a background):
 //   w_i = exp(-1/2 sum_j ((x_j - x_ij) / h_j)^2),   w_0 = background_weight,
-//   p(y | x) = (w_0 N(m_0, S_0) + sum_i w_i N(y_i, F)) / (w_0 + sum_i w_i),
-// moment-matched to one Gaussian (mean and covariance of that mixture, F = 0,
-// its diagonal then floored as fit_flight_prior's), with N(m_0, S_0) the
-// estimator's own prior without a learned one (its k and spin settings). Far from every component
-// (sum_i w_i << w_0) an estimator behaves as without a prior; among many it follows them.
+//   p(y | x) = (w_0 N(m_0, S_0) + sum_i w_i delta(y - y_i)) / (w_0 + sum_i w_i),
+// moment-matched to one Gaussian (the mean and covariance of that mixture, its
+// diagonal then floored at fit_flight_prior's floors), with N(m_0, S_0) the
+// estimator's own prior without a learned one (its k and spin settings) and
+// w_0 > 0. Far from every component (sum_i w_i << w_0) an estimator behaves as
+// without a prior; among many it follows them. The velocity is the flight's
+// first: the filters' and smoothers' two-point velocity, the window fits'
+// solution propagated back to their first sample, `fit`'s at its t_ref.
 // Components: converged ballistic segments whose fitted spin_side and spin_up
 // standard deviations are <= PriorOptions::component_max_spin_sigma.
 //
-// PRIOR.json (schema, all keys written; readers need the first six):
+// PRIOR.json (schema, all keys written; readers need the first five):
 //   {"model": "drag" | "drag-magnus",           the fit model it came from
 //    "frame": "velocity",
 //    "parameters": ["k", "spin_v", "spin_side", "spin_up"],
