@@ -37,6 +37,17 @@ void add_floors(Eigen::Matrix4d& covariance) {
 
 bool positive_finite(double x) { return std::isfinite(x) && x > 0.0; }
 
+// The kernel settings of the header's mixture; `where` prefixes the messages.
+void validate_kernel(const Eigen::Vector2d& bandwidth, double background_weight,
+                     const std::string& where) {
+  if (!positive_finite(bandwidth[0]) || !positive_finite(bandwidth[1])) {
+    throw Error(where + "bandwidth must be finite and > 0 [m/s]");
+  }
+  if (!positive_finite(background_weight)) {
+    throw Error(where + "background_weight must be finite and > 0");
+  }
+}
+
 }  // namespace
 
 double FlightPrior::k_sigma() const { return std::sqrt(covariance(0, 0)); }
@@ -104,12 +115,7 @@ void PriorOptions::validate() const {
   if (!positive_finite(component_max_spin_sigma)) {
     throw Error("prior: component_max_spin_sigma must be finite and > 0");
   }
-  if (!positive_finite(bandwidth[0]) || !positive_finite(bandwidth[1])) {
-    throw Error("prior: bandwidth must be finite and > 0 [m/s]");
-  }
-  if (!positive_finite(background_weight)) {
-    throw Error("prior: background_weight must be finite and > 0");
-  }
+  validate_kernel(bandwidth, background_weight, "prior: ");
 }
 
 void FlightPrior::validate() const {
@@ -133,12 +139,7 @@ void FlightPrior::validate() const {
   if (!has_spin()) throw Error("prior: a \"drag\" prior has no conditional part");
   const ConditionalPrior& c = *conditional;
   if (c.components.empty()) throw Error("prior: conditional: no components");
-  if (!positive_finite(c.bandwidth[0]) || !positive_finite(c.bandwidth[1])) {
-    throw Error("prior: conditional: bandwidth must be finite and > 0 [m/s]");
-  }
-  if (!positive_finite(c.background_weight)) {
-    throw Error("prior: conditional: background_weight must be finite and > 0");
-  }
+  validate_kernel(c.bandwidth, c.background_weight, "prior: conditional: ");
   for (std::size_t i = 0; i < c.components.size(); ++i) {
     const PriorComponent& component = c.components[i];
     if (!component.features.allFinite() || !component.parameters.allFinite() ||
