@@ -260,6 +260,18 @@ std::size_t samples_to_shed(const YoungFlight& flight, const prediction::FlightM
   return shed;
 }
 
+std::size_t samples_within_guard(const YoungFlight& flight, double guard_accel) {
+  const std::size_t n = flight.size();
+  if (n < 4 || !flight.valid() || !(guard_accel > 0.0)) return 0;
+  // sigma: RMS over the axes of the first sample's whitened noise, omega = Sigma^-1.
+  const double information = flight.moments(0, 1).M[0].trace() / 3.0;
+  if (!(information > 0.0)) return 0;
+  const double tau_s = std::sqrt(4.0 / (std::sqrt(information) * guard_accel));
+  std::size_t guarded = 1;
+  while (guarded + 3 < n && flight.t_s(guarded) < flight.t_s(0) + tau_s) ++guarded;
+  return guarded;
+}
+
 void RecoveringEstimator::Ring::push(const Measurement& m) {
   slots_[head_] = m;
   head_ = (head_ + 1) % kCapacity;
@@ -296,9 +308,11 @@ void RecoveringEstimator::reset() {
   clear_flight();
   rejected_.clear();
   flight_count_ = 0;
+  guard_armed_ = false;
 }
 
 void RecoveringEstimator::start_flight(const Measurement& m) {
+  guard_armed_ = false;
   clear_flight();
   rejected_.clear();
   push_flight(m);
@@ -306,7 +320,7 @@ void RecoveringEstimator::start_flight(const Measurement& m) {
   flight_start_s_ = m.t_s;
 }
 
-UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run) {
+UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run, bool arm_guard) {
   // `run` may alias scratch_; replay from a copy that nothing below overwrites.
   if (run.data() != replay_.data()) std::copy(run.begin(), run.end(), replay_.begin());
   const std::span<const Measurement> samples(replay_.data(), run.size());
@@ -314,6 +328,7 @@ UpdateResult RecoveringEstimator::restart_from(std::span<const Measurement> run)
   clear_flight();
   rejected_.clear();
   flight_count_ = 0;
+  guard_armed_ = arm_guard && options_.guard_accel > 0.0;
   UpdateResult result;
   for (const Measurement& m : samples) {
     result = inner_->update(m);
@@ -442,6 +457,15 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
     if (shed > 0) {
       const auto all = flight_.newest(flight_count_, scratch_);
       return restart_from(all.subspan(std::min(shed, all.size() - 2)));
+    }
+    // Rule 3: the start guard of a flight the recovery started.
+    if (guard_armed_ && flight_count_ >= static_cast<std::size_t>(options_.guard_after_samples)) {
+      guard_armed_ = false;
+      const std::size_t guarded = samples_within_guard(young_, options_.guard_accel);
+      if (guarded > 0) {
+        const auto all = flight_.newest(flight_count_, scratch_);
+        return restart_from(all.subspan(guarded), /*arm_guard=*/false);
+      }
     }
   }
   return result;

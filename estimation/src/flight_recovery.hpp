@@ -45,11 +45,24 @@
 //        chi2(arc) - chi2(arc + step at m) > 21.11 (chi-square, 3 dof, 99.99%)
 //      sheds the m (and step) with the largest ratio. This is far more
 //      sensitive to a change at the start than the joint test, whose 3n - 6
-//      degrees of freedom dilute it. A flight started on the hand's last
-//      samples before the release, or across an impact, sheds them. Last, the
+//      degrees of freedom dilute it. A flight started across an impact, or on
+//      the hand's samples before the release, sheds those that stand out of
+//      the noise (rule 3 takes the hand's last ones). Last, the
 //      flight's first start_window samples must pass the arc test by
 //      themselves (the offline segmentation's start rule, segmentation.hpp
 //      step 1); the oldest are shed until they do.
+//   3. start guard: a flight the recovery started (rules 1 and 2, not the
+//      estimator's own start or gap reset), once it holds guard_after_samples
+//      samples and is still young, drops its samples within
+//        tau = sqrt(4 sigma / guard_accel)
+//      of its first (at least its first, keeping at least 3), once. A release is
+//      a step in acceleration: the samples within tau before it lie within
+//      2 sigma of the flight, so rule 2 cannot shed them, and the change may
+//      lie up to tau after the flight's first sample. Waiting for
+//      guard_after_samples lets rule 2 first shed what it can see. A restart
+//      by rule 2 arms the guard again; the guard's own restart does not. With
+//      12 samples and young_span_s 0.15 s it acts at frame rates above 80 Hz;
+//      at lower rates a frame outlasts tau.
 // Each sample is whitened once as it joins the flight, and prefix sums of the
 // fit's moments (ArcMoments) make the test of any run of a young flight O(1);
 // a change-point candidate costs a Schur complement of the arc's factorised
@@ -162,6 +175,11 @@ inline constexpr std::size_t kChangePointPeriodAfter = 4;
 std::size_t samples_to_shed(const YoungFlight& flight, const prediction::FlightModel& model,
                             const RecoveryOptions& options, bool test_change_points);
 
+/// Rule 3: how many of a young flight's oldest samples the start guard drops,
+/// those within tau = sqrt(4 sigma / guard_accel) of its first (at least 1,
+/// leaving at least 3; 0 for fewer than 4 samples or guard_accel 0).
+std::size_t samples_within_guard(const YoungFlight& flight, double guard_accel);
+
 class RecoveringEstimator final : public Estimator {
  public:
   static constexpr std::size_t kCapacity = kRecoveryCapacity;
@@ -197,7 +215,8 @@ class RecoveringEstimator final : public Estimator {
     std::size_t size_ = 0;
   };
 
-  UpdateResult restart_from(std::span<const Measurement> run);
+  // arm_guard: the new flight is one the recovery started (rule 3 applies).
+  UpdateResult restart_from(std::span<const Measurement> run, bool arm_guard = true);
   void push_flight(const Measurement& m);
   void clear_flight();
   UpdateResult restart_on_run(std::span<const Measurement> run);
@@ -211,6 +230,7 @@ class RecoveringEstimator final : public Estimator {
   Ring rejected_;                 // the current run of rejected samples
   std::size_t flight_count_ = 0;  // samples in the current flight (not capped)
   double flight_start_s_ = 0.0;
+  bool guard_armed_ = false;  // rule 3 still to apply to the current flight
   std::array<Measurement, kCapacity> scratch_;
   std::array<Measurement, kCapacity> replay_;
   std::array<Measurement, kCapacity> combined_;

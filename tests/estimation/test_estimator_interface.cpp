@@ -95,6 +95,14 @@ TEST(EstimatorRegistry, InvalidConfigThrowsNamingTheField) {
       {"integration_dt_s", [](EstimatorConfig& c) { c.window_fit.integration_dt_s = 0.0; }},
       {"max_iterations", [](EstimatorConfig& c) { c.window_fit.max_iterations = 0; }},
       {"max_iterations", [](EstimatorConfig& c) { c.smoother.max_iterations = -1; }},
+      {"young_samples", [](EstimatorConfig& c) { c.common.recovery.young_samples = 33; }},
+      {"guard_accel", [](EstimatorConfig& c) { c.common.recovery.guard_accel = -50.0; }},
+      {"guard_accel",
+       [](EstimatorConfig& c) {
+         c.common.recovery.guard_accel = std::numeric_limits<double>::quiet_NaN();
+       }},
+      {"guard_after_samples",
+       [](EstimatorConfig& c) { c.common.recovery.guard_after_samples = 3; }},
   };
   for (const std::string& name : estimator_names()) {
     for (const Case& c : cases) {

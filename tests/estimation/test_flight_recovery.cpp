@@ -180,25 +180,27 @@ std::string joined(const std::vector<double>& values) {
 
 class FlightRecovery : public ::testing::TestWithParam<std::string> {};
 
-// What holds for every estimator (issue 16's targets): the median reacquisition
-// over the stream's segments within 0.03 s at 180 Hz, the flights after each
-// bounce covered at >= 0.95, no numerical failure. The released flight's own
-// coverage is printed, not asserted: 1-4 hand samples just before the release
-// differ from the free flight by less than the noise (a 40 m/s^2 hand, 2 mm
-// noise: a change-point test detects a 4-sample lead in 5-30% of streams), so an
-// estimator that restarted on them keeps a track start before the scorer's
-// segment start (see the closing note of issue 16).
-// The metrics pool the segments of three streams (seeds 1-3), as `evaluate
-// --online` pools those of all tracks.
-TEST_P(FlightRecovery, RestartsAfterBouncesAt180Hz) {
+// What holds for every estimator (issue 16's targets): over the segments of
+// three streams (seeds 1-3, pooled as `evaluate --online` pools the segments of
+// all tracks), the release's included, coverage >= 0.95, the median
+// reacquisition within 0.03 s, no numerical failure. The release is the hard
+// part: the hand's last samples before it differ from the free flight by less
+// than the noise, and an estimate whose track_start_s lies before the scorer's
+// segment start is not covered (rules 2 and 3 of the recovery, flight_recovery.hpp).
+// The flights after the bounces alone are asserted too, so that a release
+// covered well cannot hide a bounce that is not.
+TEST_P(FlightRecovery, RestartsAfterReleaseAndBouncesAt180Hz) {
   const auto estimator = make_estimator(GetParam(), EstimatorConfig{});
   std::size_t scorable = 0, covered = 0, failures = 0;
+  std::size_t scorable_after_bounces = 0, covered_after_bounces = 0;
   std::vector<double> reacquire_s;
   for (unsigned seed = 1; seed <= 3; ++seed) {
     const SyntheticStream stream = hand_release_two_bounces(180.0, 0.002, seed);
     const Score score = stream_through(*estimator, stream);
-    scorable += score.scorable_after_bounces;
-    covered += score.covered_after_bounces;
+    scorable += score.scorable;
+    covered += score.covered;
+    scorable_after_bounces += score.scorable_after_bounces;
+    covered_after_bounces += score.covered_after_bounces;
     failures += score.numerical_failures;
     reacquire_s.insert(reacquire_s.end(), score.reacquire_s.begin(), score.reacquire_s.end());
     std::printf(
@@ -208,8 +210,10 @@ TEST_P(FlightRecovery, RestartsAfterBouncesAt180Hz) {
         score.scorable_after_bounces, joined(score.segment_start_s).c_str(),
         joined(score.reacquire_s).c_str());
   }
-  EXPECT_GT(scorable, 450u);
+  EXPECT_GT(scorable_after_bounces, 450u);
+  EXPECT_GT(scorable, 1000u);
   EXPECT_GE(double(covered) / double(scorable), 0.95);
+  EXPECT_GE(double(covered_after_bounces) / double(scorable_after_bounces), 0.95);
   EXPECT_LE(median_of(reacquire_s), 0.03);
   EXPECT_EQ(failures, 0u);
 }

@@ -35,6 +35,14 @@ struct RecoveryOptions {
   double accel_bias_sigma = 3.0;
   /// Model-error allowance added in quadrature to the measurement noise [m].
   double model_sigma_m = 1e-3;
+  /// Start guard of a flight the recovery started (rule 3 of flight_recovery.hpp):
+  /// once it holds guard_after_samples samples (while young), it drops those
+  /// within tau = sqrt(4 sigma / guard_accel) of its first, sigma its first
+  /// sample's noise with model_sigma_m. A change of acceleration of guard_accel
+  /// [m/s^2] (a throwing hand) moves the samples within tau before it by less
+  /// than 2 sigma, so none of them can be told from the flight. 0 disables.
+  double guard_accel = 50.0;
+  int guard_after_samples = 12;
   void validate() const;
 };
 
