@@ -41,8 +41,8 @@ void RecoveryOptions::validate() const {
   require(positive(accel_bias_sigma), "recovery", "accel_bias_sigma", "> 0", accel_bias_sigma);
   require(non_negative(model_sigma_m), "recovery", "model_sigma_m", ">= 0", model_sigma_m);
   require(non_negative(guard_accel), "recovery", "guard_accel", ">= 0", guard_accel);
-  require(guard_after_samples >= 4 && guard_after_samples <= 32, "recovery", "guard_after_samples",
-          "in [4, 32]", guard_after_samples);
+  require(guard_after_samples >= 4 && guard_after_samples <= young_samples, "recovery",
+          "guard_after_samples", "in [4, young_samples]", guard_after_samples);
 }
 
 void CommonOptions::validate() const {

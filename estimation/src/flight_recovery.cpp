@@ -263,10 +263,10 @@ std::size_t samples_to_shed(const YoungFlight& flight, const prediction::FlightM
 std::size_t samples_within_guard(const YoungFlight& flight, double guard_accel) {
   const std::size_t n = flight.size();
   if (n < 4 || !flight.valid() || !(guard_accel > 0.0)) return 0;
-  // sigma: RMS over the axes of the first sample's whitened noise, omega = Sigma^-1.
-  const double information = flight.moments(0, 1).M[0].trace() / 3.0;
-  if (!(information > 0.0)) return 0;
-  const double tau_s = std::sqrt(4.0 / (std::sqrt(information) * guard_accel));
+  // sigma: RMS over the axes of the first sample's noise Sigma (omega = Sigma^-1).
+  const double variance = flight.moments(0, 1).M[0].inverse().trace() / 3.0;
+  if (!(variance > 0.0) || !std::isfinite(variance)) return 0;
+  const double tau_s = std::sqrt(4.0 * std::sqrt(variance) / guard_accel);
   std::size_t guarded = 1;
   while (guarded + 3 < n && flight.t_s(guarded) < flight.t_s(0) + tau_s) ++guarded;
   return guarded;
@@ -377,7 +377,8 @@ UpdateResult RecoveringEstimator::restart_on_run(std::span<const Measurement> ru
         // A run the estimator cannot absorb (its solve fails, state kept):
         // start the flight from the run instead.
         if (result.status == UpdateStatus::kNumericalFailure) {
-          return restart_from(std::span<const Measurement>(replay_.data(), run.size()));
+          return restart_from(std::span<const Measurement>(replay_.data(), run.size()),
+                              /*arm_guard=*/true);
         }
         if (accepted(result.status)) {
           push_flight(replay_[i]);
@@ -388,7 +389,7 @@ UpdateResult RecoveringEstimator::restart_on_run(std::span<const Measurement> ru
       return result;
     }
   }
-  return restart_from(run);
+  return restart_from(run, /*arm_guard=*/true);
 }
 
 UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
@@ -433,7 +434,7 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
       rejected_.push(measurement);
       if (rejected_.size() >= confirm) {
         const auto run = rejected_.newest(confirm, scratch_);
-        if (is_one_free_flight(run, model_, options_)) return restart_from(run);
+        if (is_one_free_flight(run, model_, options_)) return restart_from(run, /*arm_guard=*/true);
       }
       return result;
     }
@@ -456,7 +457,7 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
     }
     if (shed > 0) {
       const auto all = flight_.newest(flight_count_, scratch_);
-      return restart_from(all.subspan(std::min(shed, all.size() - 2)));
+      return restart_from(all.subspan(std::min(shed, all.size() - 2)), /*arm_guard=*/true);
     }
     // Rule 3: the start guard of a flight the recovery started.
     if (guard_armed_ && flight_count_ >= static_cast<std::size_t>(options_.guard_after_samples)) {

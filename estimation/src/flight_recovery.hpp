@@ -51,8 +51,9 @@
 //      flight's first start_window samples must pass the arc test by
 //      themselves (the offline segmentation's start rule, segmentation.hpp
 //      step 1); the oldest are shed until they do.
-//   3. start guard: a flight the recovery started (rules 1 and 2, not the
-//      estimator's own start or gap reset), once it holds guard_after_samples
+//   3. start guard: a flight the recovery started (by rule 1, or by a rule 2
+//      shed, of the first flight too; not a start or gap reset of the
+//      estimator's own), once it holds guard_after_samples
 //      samples and is still young, drops its samples within
 //        tau = sqrt(4 sigma / guard_accel)
 //      of its first (at least its first, keeping at least 3), once. A release is
@@ -61,8 +62,8 @@
 //      lie up to tau after the flight's first sample. Waiting for
 //      guard_after_samples lets rule 2 first shed what it can see. A restart
 //      by rule 2 arms the guard again; the guard's own restart does not. With
-//      12 samples and young_span_s 0.15 s it acts at frame rates above 80 Hz;
-//      at lower rates a frame outlasts tau.
+//      12 samples and young_span_s 0.15 s (11 frames) it acts at frame rates
+//      above 73 Hz only: the 30 Hz sim never sees it.
 // Each sample is whitened once as it joins the flight, and prefix sums of the
 // fit's moments (ArcMoments) make the test of any run of a young flight O(1);
 // a change-point candidate costs a Schur complement of the arc's factorised
@@ -215,8 +216,8 @@ class RecoveringEstimator final : public Estimator {
     std::size_t size_ = 0;
   };
 
-  // arm_guard: the new flight is one the recovery started (rule 3 applies).
-  UpdateResult restart_from(std::span<const Measurement> run, bool arm_guard = true);
+  // arm_guard: rule 3 is to apply to the new flight (false for rule 3's own restart).
+  UpdateResult restart_from(std::span<const Measurement> run, bool arm_guard);
   void push_flight(const Measurement& m);
   void clear_flight();
   UpdateResult restart_on_run(std::span<const Measurement> run);

@@ -104,6 +104,9 @@ struct Score {
   std::size_t covered_after_bounces = 0;
   std::vector<double> segment_start_s;
   std::vector<double> reacquire_s;  // per segment
+  // Per true flight (the generator's): its estimate's track_start_s at the last
+  // update before the next flight, less the flight's first sample time.
+  std::vector<double> late_start_s;
   std::size_t numerical_failures = 0;
   double coverage() const { return scorable == 0 ? 0.0 : double(covered) / double(scorable); }
   double coverage_after_bounces() const {
@@ -137,11 +140,21 @@ Score stream_through(Estimator& estimator, const SyntheticStream& stream) {
   };
   Score score;
   std::vector<double> first_covered(segments.size(), NAN);
+  const std::size_t flights = stream.flight_starts_s.size();
+  std::vector<double> first_sample_s(flights, NAN), last_track_start_s(flights, NAN);
   estimator.reset();
   for (std::size_t i = 0; i < stream.samples.size(); ++i) {
     const Measurement& m = stream.samples[i];
     const UpdateResult result = estimator.update(m);
     if (result.status == UpdateStatus::kNumericalFailure) ++score.numerical_failures;
+    const auto next =
+        std::upper_bound(stream.flight_starts_s.begin(), stream.flight_starts_s.end(), m.t_s);
+    if (next != stream.flight_starts_s.begin()) {
+      const auto f = static_cast<std::size_t>(next - stream.flight_starts_s.begin()) - 1;
+      if (std::isnan(first_sample_s[f])) first_sample_s[f] = m.t_s;
+      const std::optional<Estimate> estimate = estimator.estimate();
+      last_track_start_s[f] = estimate ? estimate->track_start_s : NAN;
+    }
     const int s = segment_of(i);
     if (s < 0) continue;
     const FlightSegment& seg = segments[static_cast<std::size_t>(s)];
@@ -158,6 +171,9 @@ Score stream_through(Estimator& estimator, const SyntheticStream& stream) {
         if (covered) ++score.covered_after_bounces;
       }
     }
+  }
+  for (std::size_t f = 0; f < flights; ++f) {
+    score.late_start_s.push_back(last_track_start_s[f] - first_sample_s[f]);
   }
   for (std::size_t s = 0; s < segments.size(); ++s) {
     score.segment_start_s.push_back(segments[s].t_start_s);
@@ -193,7 +209,7 @@ TEST_P(FlightRecovery, RestartsAfterReleaseAndBouncesAt180Hz) {
   const auto estimator = make_estimator(GetParam(), EstimatorConfig{});
   std::size_t scorable = 0, covered = 0, failures = 0;
   std::size_t scorable_after_bounces = 0, covered_after_bounces = 0;
-  std::vector<double> reacquire_s;
+  std::vector<double> reacquire_s, late_start_s;
   for (unsigned seed = 1; seed <= 3; ++seed) {
     const SyntheticStream stream = hand_release_two_bounces(180.0, 0.002, seed);
     const Score score = stream_through(*estimator, stream);
@@ -205,10 +221,12 @@ TEST_P(FlightRecovery, RestartsAfterReleaseAndBouncesAt180Hz) {
     reacquire_s.insert(reacquire_s.end(), score.reacquire_s.begin(), score.reacquire_s.end());
     std::printf(
         "[ measured ] %s 180 Hz seed %u: coverage %.3f of %zu (after the bounces %.3f of "
-        "%zu); segments start %s s, reacquire %s s\n",
+        "%zu); segments start %s s, reacquire %s s; flights' track start after their first "
+        "sample %s s\n",
         GetParam().c_str(), seed, score.coverage(), score.scorable, score.coverage_after_bounces(),
         score.scorable_after_bounces, joined(score.segment_start_s).c_str(),
-        joined(score.reacquire_s).c_str());
+        joined(score.reacquire_s).c_str(), joined(score.late_start_s).c_str());
+    late_start_s.insert(late_start_s.end(), score.late_start_s.begin(), score.late_start_s.end());
   }
   EXPECT_GT(scorable_after_bounces, 450u);
   EXPECT_GT(scorable, 1000u);
@@ -216,6 +234,14 @@ TEST_P(FlightRecovery, RestartsAfterReleaseAndBouncesAt180Hz) {
   EXPECT_GE(double(covered_after_bounces) / double(scorable_after_bounces), 0.95);
   EXPECT_LE(median_of(reacquire_s), 0.03);
   EXPECT_EQ(failures, 0u);
+  // Coverage rewards a late track start; the estimators must not buy it by
+  // dropping much of each flight (rule 3 drops about 3 frames). paper-queue (its
+  // queue) and ceres-drag (its 0.065 s window) have a finite memory, and their
+  // track_start_s is its oldest sample (measurement.hpp), not the flight's.
+  if (GetParam() != "paper-queue" && GetParam() != "ceres-drag") {
+    EXPECT_LE(median_of(late_start_s), 0.03);
+    EXPECT_LE(*std::max_element(late_start_s.begin(), late_start_s.end()), 0.1);
+  }
 }
 
 TEST_P(FlightRecovery, ReacquiresWithinThreeFramesAt30Hz) {

@@ -15,8 +15,9 @@ namespace intercept::estimation {
 /// The recovery from impacts and releases every estimator shares (the
 /// registry wraps each estimator in it): a run of rejected samples that agree
 /// with each other as one free flight restarts the estimator from them, and a
-/// young flight sheds first samples that do not belong to it. The arc test and
-/// both rules are stated in estimation/src/flight_recovery.hpp.
+/// young flight sheds first samples that do not belong to it, and a flight
+/// the recovery started drops its first samples within the start guard. The
+/// arc test and the three rules are stated in estimation/src/flight_recovery.hpp.
 struct RecoveryOptions {
   bool enabled = true;
   /// Consecutive rejected samples that, passing the arc test together, restart the flight.
@@ -36,13 +37,15 @@ struct RecoveryOptions {
   /// Model-error allowance added in quadrature to the measurement noise [m].
   double model_sigma_m = 1e-3;
   /// Start guard of a flight the recovery started (rule 3 of flight_recovery.hpp):
-  /// once it holds guard_after_samples samples (while young), it drops those
-  /// within tau = sqrt(4 sigma / guard_accel) of its first, sigma its first
-  /// sample's noise with model_sigma_m. A change of acceleration of guard_accel
+  /// once it holds guard_after_samples samples (while young, so it acts only
+  /// when they fit in young_span_s: above 73 Hz with the defaults), it drops
+  /// those within tau = sqrt(4 sigma / guard_accel) of its first (at least
+  /// that one), sigma the RMS over the axes of its first sample's noise with
+  /// model_sigma_m. A change of acceleration of guard_accel
   /// [m/s^2] (a throwing hand) moves the samples within tau before it by less
   /// than 2 sigma, so none of them can be told from the flight. 0 disables.
   double guard_accel = 50.0;
-  int guard_after_samples = 12;
+  int guard_after_samples = 12;  ///< in [4, young_samples]
   void validate() const;
 };
 
