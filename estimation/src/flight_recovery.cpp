@@ -455,18 +455,17 @@ UpdateResult RecoveringEstimator::update(const Measurement& measurement) {
                        : young_.passes(shed, shed + window, model_, options_))) {
       ++shed;
     }
+    // Rule 3, when rule 2 sheds nothing: the start guard of a flight the
+    // recovery started; its own restart does not arm it again.
+    const bool guard = shed == 0 && guard_armed_ &&
+                       flight_count_ >= static_cast<std::size_t>(options_.guard_after_samples);
+    if (guard) {
+      guard_armed_ = false;
+      shed = samples_within_guard(young_, options_.guard_accel);
+    }
     if (shed > 0) {
       const auto all = flight_.newest(flight_count_, scratch_);
-      return restart_from(all.subspan(std::min(shed, all.size() - 2)), /*arm_guard=*/true);
-    }
-    // Rule 3: the start guard of a flight the recovery started.
-    if (guard_armed_ && flight_count_ >= static_cast<std::size_t>(options_.guard_after_samples)) {
-      guard_armed_ = false;
-      const std::size_t guarded = samples_within_guard(young_, options_.guard_accel);
-      if (guarded > 0) {
-        const auto all = flight_.newest(flight_count_, scratch_);
-        return restart_from(all.subspan(guarded), /*arm_guard=*/false);
-      }
+      return restart_from(all.subspan(std::min(shed, all.size() - 2)), /*arm_guard=*/!guard);
     }
   }
   return result;
